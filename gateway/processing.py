@@ -11,10 +11,11 @@ sample-driven time keeps live and replay identical).
 
 from __future__ import annotations
 
+import bisect
 import logging
 import math
-from collections import deque
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -34,29 +35,75 @@ class _HeadingTrack:
     """Recent headings of the heading sensor, unwrapped, to give each motion sample its heading."""
 
     def __init__(self, horizon_ns: int = 30_000_000_000) -> None:
-        self.t: deque[int] = deque()
-        self.h: deque[float] = deque()
+        # two lists and a start index: appends at the end, expiry by moving ``_i0``, and a
+        # bisection for the (rare) query inside the history; compacted now and then
+        self.t: list[int] = []
+        self.h: list[float] = []
+        self._i0 = 0
         self.horizon_ns = horizon_ns
 
     def add(self, t_ns: int, heading_deg: float) -> None:
-        if self.t and t_ns <= self.t[-1]:
+        t, h = self.t, self.h
+        if len(t) > self._i0 and t_ns <= t[-1]:
             return
-        if self.h:
-            prev = self.h[-1]
+        if len(h) > self._i0:
+            prev = h[-1]
             heading_deg = prev + ((heading_deg - prev + 180.0) % 360.0 - 180.0)
-        self.t.append(t_ns)
-        self.h.append(heading_deg)
-        while self.t and self.t[-1] - self.t[0] > self.horizon_ns:
-            self.t.popleft()
-            self.h.popleft()
+        t.append(t_ns)
+        h.append(heading_deg)
+        i0 = self._i0
+        while t_ns - t[i0] > self.horizon_ns:
+            i0 += 1
+        if i0 > 4096:
+            del t[:i0], h[:i0]
+            i0 = 0
+        self._i0 = i0
 
-    def at(self, t_ns: np.ndarray) -> np.ndarray:
-        if not self.t:
-            return np.full(t_ns.shape, np.nan)
-        ts = np.fromiter(self.t, np.int64, len(self.t))
-        hs = np.fromiter(self.h, float, len(self.h))
-        # before the first / after the last heading: the nearest one (held, never invented)
-        return np.asarray(np.interp(t_ns, ts, hs) % 360.0)
+    def at(self, t_ns: int) -> float:
+        """Heading (0-360) at ``t_ns``, linear between headings; before the first or after the
+        last heading the nearest one is held, never extrapolated; NaN with none."""
+        t, h, i0 = self.t, self.h, self._i0
+        if len(t) <= i0:
+            return math.nan
+        if t_ns >= t[-1]:
+            return h[-1] % 360.0
+        if t_ns <= t[i0]:
+            return h[i0] % 360.0
+        j = bisect.bisect_right(t, t_ns, i0) - 1
+        t0, h0 = t[j], h[j]
+        return (h0 + (h[j + 1] - h0) * ((t_ns - t0) / (t[j + 1] - t0))) % 360.0
+
+
+class _HeldFeed:
+    """Inputs for one estimator, held back until one of them reaches the estimator's next
+    publish boundary (or there are many): handing them over together gives the estimator the
+    same samples in the same order, hence the same estimates at the same point of the stream,
+    at a fraction of the cost of an array call per sample (estimators are batch-invariant)."""
+
+    MAX_HELD = 4096
+
+    def __init__(self, period_ns: int) -> None:
+        self.period_ns = period_ns
+        self.items: list[Any] = []
+        self._next_ns: int | None = None  # the first boundary after what was handed over
+
+    def add(self, t_ns: int, item: Any) -> bool:
+        """Hold ``item`` (valid at ``t_ns``); True when the held items are due now."""
+        self.items.append(item)
+        p = self.period_ns
+        if len(self.items) >= self.MAX_HELD:
+            due = True
+        elif p <= 0:
+            due = False  # never publishes: nothing waits for these
+        else:
+            due = self._next_ns is None or t_ns >= self._next_ns
+        if due and p > 0:
+            self._next_ns = (t_ns // p + 1) * p
+        return due
+
+    def take(self) -> list[Any]:
+        out, self.items = self.items, []
+        return out
 
 
 class SyncProcessor:
@@ -84,6 +131,7 @@ class SyncProcessor:
             from gateway.rao import load_rao
 
             self.motion_rao = MotionRaoEstimator(load_rao(cfg.vessel.rao))
+            self._motion_feed = _HeldFeed(self.motion_rao.publish_period_ns)
         self._speed = math.inf  # unknown until the first velocity epoch: not fed
         self.gps_velocity = None
         if cfg.sync.velocity and cfg.sync.heading:
@@ -91,6 +139,7 @@ class SyncProcessor:
 
             self.gps_velocity = GpsVelocityEstimator(GpsVelocityParams(
                 water_speed="log" if cfg.sync.water_speed else "auto"))
+            self._gps_feed = _HeldFeed(self.gps_velocity.publish_period_ns)
         self._uv: tuple[float, float, int] | None = None
 
     #: time constant (s) of the mean velocity that decides "keeping station": wave-induced
@@ -130,39 +179,57 @@ class SyncProcessor:
         return recs
 
     def finish(self) -> list[Record]:
-        return self._derive(self.sync.flush())
+        recs = self._derive(self.sync.flush())
+        recs += self._feed_motion()
+        recs += self._feed_gps()
+        return recs
 
     def _derive(self, outs: list[SyncOutput]) -> list[Record]:
         if not outs and not self._logs:
             return []  # nothing to record or to feed the estimators (most frames)
         recs = [_record(o) for o in outs]
         if self.motion_rao is not None:
-            motion = []
+            due = False
             for o in outs:
                 if isinstance(o, BodyVelocity):
                     self._mean_speed(o)
                 elif isinstance(o, MotionRef) and o.heave_m is not None and \
                         self._speed < self.MOTION_RAO_MAX_SPEED_M_S:
-                    motion.append(o)
-            if motion:
-                t = np.array([o.t_valid_ns for o in motion], dtype=np.int64)
-                ests = self.motion_rao.update(
-                    t, np.array([o.heave_m for o in motion], dtype=float),
-                    np.array([o.roll_deg for o in motion]),
-                    np.array([o.pitch_deg for o in motion]), self.headings.at(t))
-                for e in ests:
-                    recs.append(Record("/waves/motion_rao", "gateway.WavesMotionRao",
-                                       e.window_end_ns, e.window_end_ns, e.to_message()))
+                    # the heading known now, not after later gyro samples arrived
+                    t = o.t_valid_ns
+                    due |= self._motion_feed.add(t, (t, o.heave_m, o.roll_deg, o.pitch_deg,
+                                                     self.headings.at(t)))
+            if due:
+                recs += self._feed_motion()
         if self.gps_velocity is not None:
             vel = [o for o in outs if isinstance(o, BodyVelocity)]
             feed: list[object] = [*self._logs, *vel]
             feed.sort(key=lambda x: getattr(x, "t_valid_ns", 0))
             self._logs = []
-            if feed:
-                for g in self.gps_velocity.update_samples(feed):
-                    recs.append(Record("/waves/gps_velocity", "gateway.WavesGpsVelocity",
-                                       g.window_end_ns, g.window_end_ns, g.to_message()))
+            due = False
+            for x in feed:
+                due |= self._gps_feed.add(int(getattr(x, "t_valid_ns", 0)), x)
+            if due:
+                recs += self._feed_gps()
         return recs
+
+    def _feed_motion(self) -> list[Record]:
+        if self.motion_rao is None or not self._motion_feed.items:
+            return []
+        rows = self._motion_feed.take()
+        # times straight from the ints (a float array would round ns times of today's dates)
+        t = np.fromiter((r[0] for r in rows), np.int64, len(rows))
+        v = np.array([r[1:] for r in rows], dtype=np.float64)
+        ests = self.motion_rao.update(t, v[:, 0], v[:, 1], v[:, 2], v[:, 3])
+        return [Record("/waves/motion_rao", "gateway.WavesMotionRao", e.window_end_ns,
+                       e.window_end_ns, e.to_message()) for e in ests]
+
+    def _feed_gps(self) -> list[Record]:
+        if self.gps_velocity is None or not self._gps_feed.items:
+            return []
+        return [Record("/waves/gps_velocity", "gateway.WavesGpsVelocity", g.window_end_ns,
+                       g.window_end_ns, g.to_message())
+                for g in self.gps_velocity.update_samples(self._gps_feed.take())]
 
 
 def processors_for(cfg: GatewayConfig) -> Sequence[Processor]:

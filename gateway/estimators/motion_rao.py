@@ -1234,6 +1234,13 @@ class MotionRaoEstimator:
             return "paper" if p.sign_rule == "paper" else "paper+rao-sign"
         return "gateway"
 
+    @property
+    def publish_period_ns(self) -> int:
+        """Time between publish boundaries (0: never publishes). An estimate can only come out
+        once a sample at or after the next boundary arrives, so a caller may hold samples back
+        and hand them over together when one reaches a boundary, without changing anything."""
+        return self._period * self.params.dt_ns
+
     def reset(self) -> None:
         """Forget everything: data, windows, memory."""
         p = self.params

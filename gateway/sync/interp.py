@@ -21,6 +21,7 @@ noise ``sigma`` on n samples spread over the window becomes ``sigma / sqrt(sum (
 
 from __future__ import annotations
 
+import bisect
 import math
 from collections.abc import Sequence
 
@@ -173,8 +174,11 @@ class History:
     """A bounded, time-ordered buffer of samples with a few float channels.
 
     Samples older than ``horizon_s`` before the newest are dropped, and never more than
-    ``capacity`` are kept (the oldest go first). Appends are amortised O(1): the arrays hold twice
-    the capacity and are compacted when the end is reached.
+    ``capacity`` are kept (the oldest go first). The synchroniser appends and queries one sample
+    at a time, hundreds of thousands of times an hour of data, so the storage is plain Python
+    lists (a scalar append or bisection on them costs a fraction of a NumPy call) with a start
+    index that moves on expiry; the lists are compacted when the dead head grows past the
+    capacity. :attr:`t` and :meth:`x` give NumPy copies for the vectorised users.
 
     Parameters
     ----------
@@ -192,94 +196,94 @@ class History:
         self.channels = channels
         self.horizon_s = float(horizon_s)
         self.capacity = int(capacity)
-        self._t = np.empty(2 * self.capacity)
-        self._x = np.empty((channels, 2 * self.capacity))
+        self._t: list[float] = []
+        self._x: list[list[float]] = [[] for _ in range(channels)]
         self._a = 0
-        self._b = 0
+        self.last_t = -math.inf  # the newest time (-inf when empty)
         self.rejected = 0
 
     def __len__(self) -> int:
-        return self._b - self._a
+        return len(self._t) - self._a
 
     def clear(self) -> None:
-        self._a = self._b = 0
+        self._t = []
+        self._x = [[] for _ in range(self.channels)]
+        self._a = 0
+        self.last_t = -math.inf
 
     @property
     def t(self) -> FloatArray:
-        """Sample times (a view; do not keep it across appends)."""
-        return self._t[self._a : self._b]
+        """Sample times (a copy)."""
+        return np.array(self._t[self._a:], dtype=np.float64)
 
     def x(self, channel: int = 0) -> FloatArray:
-        """One channel's values (a view)."""
-        return self._x[channel, self._a : self._b]
+        """One channel's values (a copy)."""
+        return np.array(self._x[channel][self._a:], dtype=np.float64)
 
     @property
     def first_t(self) -> float:
-        return float(self._t[self._a]) if self._b > self._a else math.nan
-
-    @property
-    def last_t(self) -> float:
-        return float(self._t[self._b - 1]) if self._b > self._a else -math.inf
+        return self._t[self._a] if len(self._t) > self._a else math.nan
 
     def last(self, channel: int = 0) -> float:
-        return float(self._x[channel, self._b - 1]) if self._b > self._a else math.nan
+        return self._x[channel][-1] if len(self._t) > self._a else math.nan
 
     def append(self, t: float, values: Sequence[float]) -> bool:
         """Add a sample; a time not after the newest is rejected (counted) and False returned."""
-        if self._b > self._a and not t > self._t[self._b - 1]:
+        tt = self._t
+        if not t > self.last_t:
             self.rejected += 1
             return False
-        if self._b == self._t.size:
-            n = self._b - self._a
-            self._t[:n] = self._t[self._a : self._b]
-            self._x[:, :n] = self._x[:, self._a : self._b]
-            self._a, self._b = 0, n
-        self._t[self._b] = t
-        self._x[:, self._b] = values
-        self._b += 1
-        if self._b - self._a > self.capacity:
-            self._a = self._b - self.capacity
+        tt.append(t)
+        for xs, v in zip(self._x, values, strict=True):
+            xs.append(float(v))
+        self.last_t = t
+        a = self._a
+        if len(tt) - a > self.capacity:
+            a = len(tt) - self.capacity
         cut = t - self.horizon_s
-        if self._t[self._a] < cut:
-            self._a += int(np.searchsorted(self._t[self._a : self._b], cut, side="left"))
+        if tt[a] < cut:
+            a = bisect.bisect_left(tt, cut, a)
+        if a > self.capacity:
+            del tt[:a]
+            for xs in self._x:
+                del xs[:a]
+            a = 0
+        self._a = a
         return True
 
     def covers(self, t: float) -> bool:
         """True if samples exist at or after ``t`` and at or before it."""
-        return self._b > self._a and self._t[self._a] <= t <= self._t[self._b - 1]
+        tt = self._t
+        return len(tt) > self._a and tt[self._a] <= t <= tt[-1]
 
     def interp(self, t: float, channel: int = 0, max_gap_s: float = math.inf) -> float:
         """Linear interpolation at ``t``; NaN outside the data or across a wider gap."""
-        a, b = self._a, self._b
-        if b - a == 0:
+        tt, a = self._t, self._a
+        if len(tt) <= a or t < tt[a] or t > tt[-1]:
             return math.nan
-        tt = self._t[a:b]
-        if t < tt[0] or t > tt[-1]:
-            return math.nan
-        j = int(np.searchsorted(tt, t, side="right"))
-        if j >= b - a:
-            return float(self._x[channel, b - 1])
-        t0, t1 = float(tt[j - 1]), float(tt[j])
+        j = bisect.bisect_right(tt, t, a)
+        xs = self._x[channel]
+        if j >= len(tt):
+            return xs[-1]
+        t0, t1 = tt[j - 1], tt[j]
         if t1 - t0 > max_gap_s:
             return math.nan
-        x0 = float(self._x[channel, a + j - 1])
-        x1 = float(self._x[channel, a + j])
-        return x0 + (x1 - x0) * (t - t0) / (t1 - t0)
+        x0 = xs[j - 1]
+        return x0 + (xs[j] - x0) * (t - t0) / (t1 - t0)
 
     def slope(self, t: float, half_window_s: float, channel: int = 0,
               min_points: int = 3) -> float:
         """:func:`local_slope` of one channel at one time."""
-        a, b = self._a, self._b
-        tt = self._t[a:b]
-        lo = int(np.searchsorted(tt, t - half_window_s, side="left"))
-        hi = int(np.searchsorted(tt, t + half_window_s, side="right"))
+        tt, a = self._t, self._a
+        lo = bisect.bisect_left(tt, t - half_window_s, a)
+        hi = bisect.bisect_right(tt, t + half_window_s, a)
         if hi - lo < max(2, min_points):
             return math.nan
-        ts = tt[lo:hi]
         reach = 0.5 * half_window_s
-        if ts[0] > t - reach or ts[-1] < t + reach:
+        if tt[lo] > t - reach or tt[hi - 1] < t + reach:
             return math.nan
-        xs = self._x[channel, a + lo : a + hi]
+        ts = np.array(tt[lo:hi])
+        xs = np.array(self._x[channel][lo:hi])
         tm = ts - ts.mean()
         den = float(tm @ tm)
         return float(tm @ (xs - xs.mean())) / den if den > 0 else math.nan

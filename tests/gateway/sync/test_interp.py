@@ -109,4 +109,4 @@ def test_history_is_bounded_and_rejects_out_of_order() -> None:
     for k in range(1000):
         g.append(0.1 * k, (k,))
     assert len(g) <= 21  # the horizon bounds it before the capacity does
-    assert h._t.size == 600  # storage never grows
+    assert len(h._t) <= 2 * 300 + 1  # storage never grows
