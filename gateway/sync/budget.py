@@ -29,12 +29,14 @@ one interpolated value.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["SensorSigmas", "eq4_deviation", "eq5_sigma", "velocity_sigma"]
+__all__ = ["SensorSigmas", "eq4_deviation", "eq5_sigma", "velocity_sigma",
+           "velocity_sigma_scalar"]
 
 FloatArray = NDArray[np.float64]
 
@@ -144,3 +146,23 @@ def velocity_sigma(
         su2 = su2 + z**2 * sa2
         sv2 = sv2 + z**2 * sa2
     return np.sqrt(su2), np.sqrt(sv2)
+
+
+
+def velocity_sigma_scalar(u: float, v: float, lever_arm: tuple[float, float, float],
+                          sigmas: SensorSigmas, rot_deg_s: float, rot_accel_deg_s2: float,
+                          sigma_delay_s: float, full_lever_arm: bool) -> tuple[float, float]:
+    """:func:`velocity_sigma` for one epoch, in plain floats (the streaming path)."""
+    x, y, z = lever_arm
+    d = math.pi / 180.0
+    r = rot_deg_s * d
+    rdot = rot_accel_deg_s2 * d
+    sth2 = (sigmas.heading_deg * d) ** 2 + (r * sigma_delay_s) ** 2
+    sr2 = (sigmas.rot_deg_s * d) ** 2 + (rdot * sigma_delay_s) ** 2
+    su2 = sigmas.velocity_m_s**2 + v**2 * sth2 + y**2 * sr2
+    sv2 = sigmas.velocity_m_s**2 + u**2 * sth2 + x**2 * sr2
+    if full_lever_arm:
+        sa2 = (sigmas.attitude_rate_deg_s * d) ** 2
+        su2 = su2 + z**2 * sa2
+        sv2 = sv2 + z**2 * sa2
+    return math.sqrt(su2), math.sqrt(sv2)

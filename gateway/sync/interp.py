@@ -282,11 +282,18 @@ class History:
         reach = 0.5 * half_window_s
         if tt[lo] > t - reach or tt[hi - 1] < t + reach:
             return math.nan
-        ts = np.array(tt[lo:hi])
-        xs = np.array(self._x[channel][lo:hi])
-        tm = ts - ts.mean()
-        den = float(tm @ tm)
-        return float(tm @ (xs - xs.mean())) / den if den > 0 else math.nan
+        # a handful of points: plain floats beat NumPy's per-call cost
+        ts = tt[lo:hi]
+        xs = self._x[channel][lo:hi]
+        n = hi - lo
+        tmean = math.fsum(ts) / n
+        xmean = math.fsum(xs) / n
+        num = den = 0.0
+        for ti, xi in zip(ts, xs, strict=True):
+            dt = ti - tmean
+            den += dt * dt
+            num += dt * (xi - xmean)
+        return num / den if den > 0 else math.nan
 
 
 class HeadingHistory(History):

@@ -74,6 +74,7 @@ __all__ = [
     "body_rates",
     "eq3_velocity",
     "heave_to_reference",
+    "heave_to_reference_scalar",
     "levelled_velocity",
     "rigid_body_velocity",
     "rigid_body_velocity_scalar",
@@ -213,6 +214,16 @@ def heave_to_reference(heave_m: ArrayLike, roll_deg: ArrayLike, pitch_deg: Array
     ph, th = np.radians(_f(roll_deg)), np.radians(_f(pitch_deg))
     rz = -np.sin(th) * x + np.cos(th) * np.sin(ph) * y + np.cos(th) * np.cos(ph) * z
     return _f(heave_m) - (rz - z)
+
+
+def heave_to_reference_scalar(heave_m: float, roll_deg: float, pitch_deg: float,
+                              lever_arm: tuple[float, float, float]) -> float:
+    """:func:`heave_to_reference` for one sample, in plain floats (the streaming path)."""
+    x, y, z = lever_arm
+    ph, th = math.radians(roll_deg), math.radians(pitch_deg)
+    ct = math.cos(th)
+    rz = -math.sin(th) * x + ct * math.sin(ph) * y + ct * math.cos(ph) * z
+    return heave_m - (rz - z)
 
 
 def attitude_rates(t_query: ArrayLike, t: ArrayLike, roll_deg: ArrayLike, pitch_deg: ArrayLike,

@@ -49,12 +49,12 @@ from numpy.typing import ArrayLike, NDArray
 from gateway.clock import GpsOffset, GpsTimeOffset, measurement_ns
 from gateway.config import GatewayConfig
 from gateway.samples import DeviceTime, Heading, Motion, Sample, Velocity
-from gateway.sync.budget import SensorSigmas, velocity_sigma
+from gateway.sync.budget import SensorSigmas, velocity_sigma, velocity_sigma_scalar
 from gateway.sync.delay import DelayEstimator, DelayParams, DelayState
 from gateway.sync.interp import HeadingHistory, History, interp_linear, local_slope, unwrap_deg
 from gateway.sync.leverarm import (
     eq3_velocity,
-    heave_to_reference,
+    heave_to_reference_scalar,
     levelled_velocity,
     rigid_body_velocity,
     rigid_body_velocity_scalar,
@@ -396,7 +396,7 @@ class Synchroniser:
             self._rates.append(t, (p.roll_rate_deg_s, p.pitch_rate_deg_s))
         heave = None
         if p.heave_m is not None:
-            heave = float(heave_to_reference(p.heave_m, p.roll_deg, p.pitch_deg, self.mru_lever))
+            heave = heave_to_reference_scalar(p.heave_m, p.roll_deg, p.pitch_deg, self.mru_lever)
         # the MRU is also the compass: its data share the compass's delay
         shift = self.delay_s if self.motion_sensor == self.heading_sensor else 0.0
         out.append(MotionRef(measurement_ns(s.t_valid_ns, shift), heave, p.roll_deg, p.pitch_deg))
@@ -491,10 +491,10 @@ class Synchroniser:
         h = math.radians(psi)
         ua = e.vn * math.cos(h) + e.ve * math.sin(h)  # eq. 4's u, v: the antenna's, levelled
         va = -e.vn * math.sin(h) + e.ve * math.cos(h)
-        su, sv = velocity_sigma(ua, va, self.gps_lever, p.sigmas, rot, rot_accel,
-                                self.delay_sigma_s, full)
+        su, sv = velocity_sigma_scalar(ua, va, self.gps_lever, p.sigmas, rot, rot_accel,
+                                       self.delay_sigma_s, full)
         self.stats["epochs"] += 1
-        out.append(BodyVelocity(e.t_ns, u, v, float(su), float(sv), psi, rot, d, full))
+        out.append(BodyVelocity(e.t_ns, u, v, su, sv, psi, rot, d, full))
 
         if self.fixed_delay_s is None:
             est = self._estimator
