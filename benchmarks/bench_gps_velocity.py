@@ -225,6 +225,8 @@ class Row:
     found: bool = False  # a component with its own peak nearer this system than the other
     bin_err: float = math.nan  # |f_e est - f_e of the nominal Tp|, bins
     bin_err_real: float = math.nan  # |f_e est - realised elevation peak in its band|, bins
+    bin_sea: float = math.nan  # |realised elevation peak - f_e of the nominal Tp|, bins: the
+    # sea's own scatter in one window, what no estimator from that window can beat
     t_err: float = math.nan  # intrinsic period error, s
     t_est: float = math.nan
     a_est: float = math.nan
@@ -325,6 +327,7 @@ def evaluate(sim: Sim, est: list[GpsWaveEstimate], p: GpsVelocityParams, preset:
             derr = abs(w180(cp.rel_dir_deg - b_true))
             rows.append(Row(**base, system=name, separable=sep, found=True,
                             bin_err=abs(f_est - f_true) / df, bin_err_real=abs(f_est - f_real) / df,
+                            bin_sea=abs(f_real - f_true) / df,
                             t_err=cp.period_s - tp, t_est=cp.period_s, a_est=cp.amplitude_m,
                             a_true=a_true, dir_err=derr, dir_err_axis=min(derr, 180 - derr),
                             sigma_a=cp.sigma_amplitude_m, hs_est=e.hs_m, hs_true=hs_true,
@@ -383,6 +386,7 @@ def summarise(rows: list[Row], label: str) -> dict[str, float]:
         "dir_ok": frac(cur_d, 10.0),
         "n_wave": len(wav), "found": len(found) / len(wav) if wav else math.nan,
         "bin1": frac(bins, 1.0), "bin1_real": frac(bins_r, 1.0),
+        "bin1_sea": frac([r.bin_sea for r in found], 1.0),
         "amp_med": _q(amp, 0.5), "amp_p90": _q(amp, 0.9), "amp_10cm": frac(amp, 0.10),
         "amp_rel_med": _q(rel, 0.5),
         "wdir_med": _q(dirs, 0.5), "wdir_axis_med": _q(axis, 0.5), "wdir_30": frac(dirs, 30.0),
@@ -392,7 +396,8 @@ def summarise(rows: list[Row], label: str) -> dict[str, float]:
     }
     print(f"{label:28s} {out['cur_med']:.3f} {out['cur_p90']:.3f} {out['cur_ok']:4.0%} "
           f"{out['dir_med']:4.1f} {out['dir_ok']:4.0%} | {out['found']:4.0%} {out['bin1']:4.0%} "
-          f"{out['bin1_real']:4.0%} | {out['amp_med']:.3f} {out['amp_p90']:.3f} "
+          f"{out['bin1_real']:4.0%} {out['bin1_sea']:4.0%} | {out['amp_med']:.3f} "
+          f"{out['amp_p90']:.3f} "
           f"{out['amp_10cm']:4.0%} {out['amp_rel_med']:4.0%} | {out['wdir_med']:4.0f} "
           f"{out['wdir_axis_med']:4.0f} {out['wdir_30']:4.0%} {1 - out['amb180']:4.0%} | "
           f"{out['hs_rel_med']:4.0%} | {out['sig_med']:.3f}")
@@ -481,12 +486,15 @@ def main(argv: Sequence[str] | None = None) -> int:
 columns: current |error| median, p90 (m/s), share <= 0.05 m/s, direction error median (deg),
 share <= 10 deg (windows after the first course change) | wave systems whose encounter peaks are
 >= 4 bins apart (steady windows): share found as their own component, share of peaks within one
-bin of the nominal Tp's encounter frequency, and of the realised elevation peak | |A - A_true|
+bin of the nominal Tp's encounter frequency, and of the realised elevation peak (same lobe
+centroid on the simulated elevation), and the share of those realised peaks within one bin of
+the nominal Tp (the sea's own scatter in one window: the bound for "1bin") | |A - A_true|
 median, p90 (m), share <= 0.10 m (T < 15 s), relative error median | relative direction error
 median, modulo 180, share <= 30 deg, share flagged direction_ambiguous | |Hs - Hs_true| / Hs_true
 median (realised, same band) | median sigma_amplitude_m (eqs. 10-13)""")
     print(f"{'':28s} {'cur':>5s} {'p90':>5s} {'ok':>4s} {'dir':>4s} {'ok':>4s} | "
-          f"{'fnd':>4s} {'1bin':>4s} {'real':>4s} | {'dA':>5s} {'p90':>5s} {'10cm':>4s} "
+          f"{'fnd':>4s} {'1bin':>4s} {'real':>4s} {'sea':>4s} | {'dA':>5s} {'p90':>5s} "
+          f"{'10cm':>4s} "
           f"{'rel':>4s} | {'dir':>4s} {'axis':>4s} {'30d':>4s} {'180?':>4s} | {'Hs':>4s} | "
           f"{'sigA':>5s}")
     for preset in presets:

@@ -287,9 +287,12 @@ def _derived() -> dict[str, dict[str, Any]]:
         "gateway.BodyVelocity": _flat(
             "gateway.BodyVelocity",
             "Velocity over ground at the reference point on the heading axes (u forward, v "
-            "starboard), its error budget (eqs. 4-5), and the heading, rate of turn and delay used",
+            "starboard), its error budget (eqs. 4-5), the heading, rate of turn and delay used, "
+            "and the vertical velocity (down) with its source",
             {k: n for k in ("u_m_s", "v_m_s", "sigma_u_m_s", "sigma_v_m_s", "heading_deg",
-                            "rot_deg_s", "delay_s")} | {"full_lever_arm": b},
+                            "rot_deg_s", "delay_s", "w_down_m_s")}
+            | {"full_lever_arm": b, "vertical_source": {"type": "string",
+                                                         "enum": ["gps", "heave_rate", ""]}},
             ("u_m_s", "v_m_s", "sigma_u_m_s", "sigma_v_m_s")),
         "gateway.GpsCompassDelay": _flat(
             "gateway.GpsCompassDelay",

@@ -58,6 +58,7 @@ from gateway.sync.leverarm import (
     levelled_velocity,
     rigid_body_velocity,
     rigid_body_velocity_scalar,
+    vertical_offset_scalar,
 )
 
 __all__ = [
@@ -104,12 +105,19 @@ class BodyVelocity:
     rot_deg_s: float
     delay_s: float
     full_lever_arm: bool
+    #: vertical velocity of the reference point, positive down (NaN: none): the GPS's own
+    #: (``vd``, the rotation of the hull about the reference point removed) or else the rate
+    #: of the MRU's heave at the reference point; the GPS-velocity estimator resolves the
+    #: 180-degree ambiguity of a wave's direction with it
+    w_down_m_s: float = math.nan
+    vertical_source: str = ""  # "gps", "heave_rate" or "" (none)
 
     def to_message(self) -> dict[str, object]:
         return {"u_m_s": _r(self.u_m_s), "v_m_s": _r(self.v_m_s),
                 "sigma_u_m_s": _r(self.sigma_u_m_s), "sigma_v_m_s": _r(self.sigma_v_m_s),
                 "heading_deg": _r(self.heading_deg), "rot_deg_s": _r(self.rot_deg_s),
-                "delay_s": _r(self.delay_s), "full_lever_arm": self.full_lever_arm}
+                "delay_s": _r(self.delay_s), "full_lever_arm": self.full_lever_arm,
+                "w_down_m_s": _r(self.w_down_m_s), "vertical_source": self.vertical_source}
 
 
 @dataclass(frozen=True, slots=True)
@@ -260,6 +268,7 @@ class _Epoch:
     t_ns: int
     vn: float
     ve: float
+    vd: float  # NaN when the GPS sends no vertical velocity
 
 
 class Synchroniser:
@@ -308,6 +317,7 @@ class Synchroniser:
         short = max(10.0, 4.0 * p.max_lag_s)
         self._att = History(2, short, capacity=int(short * 220))
         self._rates = History(2, short, capacity=int(short * 220))
+        self._heave = History(1, short, capacity=int(short * 220))
         self._pending: deque[_Epoch] = deque()
         self._last_epoch_s = -math.inf
         self._latest_s = -math.inf
@@ -397,6 +407,7 @@ class Synchroniser:
         heave = None
         if p.heave_m is not None:
             heave = heave_to_reference_scalar(p.heave_m, p.roll_deg, p.pitch_deg, self.mru_lever)
+            self._heave.append(t, (heave,))
         # the MRU is also the compass: its data share the compass's delay
         shift = self.delay_s if self.motion_sensor == self.heading_sensor else 0.0
         out.append(MotionRef(measurement_ns(s.t_valid_ns, shift), heave, p.roll_deg, p.pitch_deg))
@@ -418,7 +429,8 @@ class Synchroniser:
             self.stats["same_epoch"] += 1
             return
         self._last_epoch_s = t
-        self._pending.append(_Epoch(t, s.t_valid_ns, vn, ve))
+        vd = p.vd_m_s if p.vd_m_s is not None and math.isfinite(p.vd_m_s) else math.nan
+        self._pending.append(_Epoch(t, s.t_valid_ns, vn, ve, vd))
         if len(self._pending) > self.params.max_pending:
             self._pending.popleft()
             self.stats["dropped_pending_full"] += 1
@@ -494,7 +506,20 @@ class Synchroniser:
         su, sv = velocity_sigma_scalar(ua, va, self.gps_lever, p.sigmas, rot, rot_accel,
                                        self.delay_sigma_s, full)
         self.stats["epochs"] += 1
-        out.append(BodyVelocity(e.t_ns, u, v, su, sv, psi, rot, d, full))
+        w, wsrc = math.nan, ""
+        if math.isfinite(e.vd):
+            w, wsrc = e.vd, "gps"
+            if full:
+                w -= vertical_offset_scalar(roll, pitch, droll, dpitch, rot, self.gps_lever)
+        elif self.motion_sensor is not None and self._live(self._heave):
+            # a slope centred on the epoch (no phase lag). The epoch does not wait for it: with
+            # an MRU that sends no rates it already waits for the attitude after the epoch (and
+            # heave comes with it); with one that sends rates, the slope may lack its later
+            # half and is then NaN (waiting would make the output depend on delivery timing)
+            ta = e.t_s + (d if self.motion_sensor == self.heading_sensor else 0.0)
+            w = self._heave.slope(ta, p.rate_half_window_s)
+            wsrc = "heave_rate" if math.isfinite(w) else ""
+        out.append(BodyVelocity(e.t_ns, u, v, su, sv, psi, rot, d, full, w, wsrc))
 
         if self.fixed_delay_s is None:
             est = self._estimator
