@@ -57,3 +57,32 @@ def test_batching_does_not_change_the_estimates(tmp_path: Path) -> None:
     assert run(batches) == one
     topics = {t for t, _lt, _m in one}
     assert {"/waves/motion_rao", "/waves/gps_velocity", "/nav/body_velocity"} <= topics
+
+
+def test_vertical_velocity_from_the_mru_heave_rate(tmp_path: Path) -> None:
+    # the demo's GPS sends no vertical velocity (NMEA): /nav/body_velocity carries the MRU's
+    # heave rate at the reference point instead, which must follow the simulator's truth
+    import numpy as np
+
+    sc = demo_scenario()
+    sim = tmp_path / "sim.mcap"
+    write_recording(sc, gateway_config_text(sc, DEFAULT_RUN_DIR, str(tmp_path)), sim, 300.0,
+                    run_dir=DEFAULT_RUN_DIR)
+    cfg = parse_config(read_file_metadata(sim)["gateway.config"]["toml"], str(tmp_path / "g"))
+    recs: list[Record] = []
+    rp = Replayer(cfg, recs.extend, processors=[SyncProcessor(cfg)])
+    for m in iter_messages(sim, [f"/raw/{s.name}" for s in cfg.sensors]):
+        rp.feed(m)
+    bv = [r for r in recs if r.topic == "/nav/body_velocity"]
+    assert len(bv) > 1000
+    assert {r.message["vertical_source"] for r in bv} == {"heave_rate"}
+    t = np.array([r.log_time_ns for r in bv], dtype=np.float64)
+    w = np.array([r.message["w_down_m_s"] for r in bv], dtype=np.float64)
+    truth = [(m.log_time_ns, m.message["heave_rate_m_s"])
+             for m in iter_messages(sim, ["/truth/motion"])]
+    tt = np.array([a for a, _ in truth], dtype=np.float64)
+    wt = np.interp(t, tt, np.array([b for _, b in truth], dtype=np.float64))
+    rms_signal = float(np.sqrt(np.mean(wt**2)))
+    rms_err = float(np.sqrt(np.mean((w - wt) ** 2)))
+    assert rms_signal > 0.2  # there is a sea to see
+    assert rms_err < 0.15 * rms_signal, (rms_err, rms_signal)

@@ -206,3 +206,18 @@ def test_eq4_hand_computed_and_against_eq3() -> None:
     du, dv = eq4_deviation(0.0, 0.0, ua, va, 10.0, 2.0, r, dth, dr)
     assert float(u1 - u0) == pytest.approx(float(du), rel=1e-3)
     assert float(v1 - v0) == pytest.approx(float(dv), rel=1e-3)
+
+
+def test_vertical_offset_of_a_rolling_antenna() -> None:
+    # 5 m to starboard, rolling starboard-down at 10 deg/s: it moves down at 5 * 0.1745 m/s
+    from gateway.sync.leverarm import rotation_offset_levelled, vertical_offset_scalar
+
+    w = vertical_offset_scalar(0.0, 0.0, 10.0, 0.0, 0.0, (0.0, 5.0, 0.0))
+    assert w == pytest.approx(5.0 * math.radians(10.0))
+    # bow up at 2 deg/s, 20 m forward: the bow rises (negative down)
+    assert vertical_offset_scalar(0.0, 0.0, 0.0, 2.0, 0.0, (20.0, 0.0, 0.0)) == \
+        pytest.approx(-20.0 * math.radians(2.0))
+    # the scalar form agrees with the array form at an arbitrary attitude
+    args = (3.0, -2.0, 1.5, -0.7, 2.5)
+    lz = rotation_offset_levelled((6.0, 1.5, -10.0), *args)[2]
+    assert vertical_offset_scalar(*args, (6.0, 1.5, -10.0)) == pytest.approx(float(lz), abs=1e-12)

@@ -227,3 +227,22 @@ def test_reset_forgets_everything(turning: Transit) -> None:
     assert sync.stats["epochs"] == 0 and not sync._pending and len(sync._hdg) == 0
     again = _run(sync, turning.samples[:3000])
     assert [o.to_message() for o in again] == [o.to_message() for o in first]
+
+
+def test_gps_vertical_velocity_is_moved_to_the_reference_point(turning: Transit) -> None:
+    # the receiver also sends vd (a steady 0.3 m/s sink, as if the antenna's vertical were
+    # nothing but that): the gateway removes what the hull's rotation adds at the antenna, 12 m
+    # up and 6 m forward, so the reference point's vertical scatters about 0.3 m/s by the
+    # rolling and pitching of the antenna, and averages to it
+    samples = [replace(s, payload=replace(s.payload, vd_m_s=0.3))
+               if isinstance(s.payload, Velocity) else s
+               for s in turning.samples[: len(turning.samples) // 3]]
+    bv = [o for o in _run(Synchroniser(turning.config()), samples)
+          if isinstance(o, BodyVelocity)]
+    assert len(bv) > 1000
+    assert {o.vertical_source for o in bv} == {"gps"}
+    w = np.array([o.w_down_m_s for o in bv])
+    assert abs(float(np.mean(w)) - 0.3) < 0.01
+    assert float(np.std(w)) > 0.01  # the rotation was removed, not ignored
+    msg = bv[0].to_message()
+    assert msg["vertical_source"] == "gps" and isinstance(msg["w_down_m_s"], float)
