@@ -39,6 +39,28 @@ def _num(m: Mapping[str, Any] | None, key: str, fmt: str, unit: str = "") -> str
     return "-"
 
 
+def _dominant(gv: Mapping[str, Any] | None) -> Mapping[str, Any] | None:
+    """The largest wave component of a ``/waves/gps_velocity`` message (they come sorted)."""
+    comps = None if gv is None else gv.get("components")
+    return comps[0] if isinstance(comps, list) and comps and isinstance(comps[0], dict) else None
+
+
+def _dir_from(c: Mapping[str, Any] | None) -> str:
+    """A component's direction; ``?`` when the 180-degree ambiguity was not resolved."""
+    return _num(c, "dir_from_deg", ".0f", "°") + ("?" if c and c.get("direction_ambiguous")
+                                                   else "")
+
+
+def _end(m: Mapping[str, Any]) -> int:
+    v = m.get("window_end_ns")
+    return v if isinstance(v, int) else 0
+
+
+def _age(now_ns: int, m: Mapping[str, Any]) -> str:
+    end = _end(m)
+    return "-" if not end else f"{(now_ns - end) / 60e9:.0f} min"
+
+
 class Latest:
     """The newest message of each watched topic (truth, estimates, synchronisation)."""
 
@@ -79,10 +101,22 @@ class Latest:
                        f"{_num(mr, 'dir_from_deg', '.0f', '°')}  beta "
                        f"{_num(mr, 'rel_dir_deg', '.0f', '°')}  "
                        f"{'steady' if mr.get('steady') else 'settling'}")
+        dom = _dominant(gv)
         if gv is not None:
-            out.append(f"GPS vel.:   Hs {_num(gv, 'hs_m', '.2f', ' m')}  current "
+            out.append(f"GPS vel.:   Hs {_num(gv, 'hs_m', '.2f', ' m')}  T "
+                       f"{_num(dom, 'period_s', '.1f', ' s')}  from {_dir_from(dom)}  current "
                        f"{_num(gv, 'current_speed_m_s', '.2f', ' m/s')} to "
                        f"{_num(gv, 'current_dir_to_deg', '.0f', '°')}")
+        if mr is not None and gv is not None:
+            # the two papers' answers to the same question, with the age of each: the motion
+            # estimator only runs while the ship keeps station, so its newest may be older
+            now = max(_end(mr), _end(gv))
+            out.append(f"side by side (motion RAO | GPS vel.{' | truth' if sea else ''}): Hs "
+                       f"{_num(mr, 'hs_m', '.2f')} | {_num(gv, 'hs_m', '.2f')}"
+                       f"{' | ' + _num(sea, 'hs_m', '.2f') if sea else ''} m;  T "
+                       f"{_num(mr, 'tp_s', '.1f')} | {_num(dom, 'period_s', '.1f')} s;  from "
+                       f"{_num(mr, 'dir_from_deg', '.0f', '°')} | {_dir_from(dom)};  age "
+                       f"{_age(now, mr)} | {_age(now, gv)}")
         if mr is None and gv is None:
             out.append("estimators: warming up (an estimate needs several minutes of data; "
                        "`gateway demo --fast` shows converged ones within a minute)")
