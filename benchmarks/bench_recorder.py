@@ -6,7 +6,8 @@ Two measurements, each on a fresh recorder writing to a temporary directory:
 
 1. throughput: pre-built batches of small messages (half ``gateway.Raw`` NMEA frames, half
    ``gateway.Motion`` payloads) submitted as fast as possible; messages/s = N / time until the
-   writer thread has written them all (file finished included);
+   writer thread has written them all (file finished included), and the CPU time of both threads
+   per message;
 2. latency at a paced rate (default 50,000 msg/s in batches of 50 every millisecond, the shape of
    a busy bus): per batch, the time from ``submit()`` to (a) the batch encoded and added to the open
    chunk, (b) that chunk handed to the OS by a flush (what survives a SIGKILL).
@@ -71,15 +72,17 @@ def throughput(n: int, batch: int) -> float:
         rec = Recorder(Path(d), queue_size=n + 1, rotate_bytes=None, rotate_s=None)
         rec.start()
         t = time.perf_counter()
+        c = time.process_time()
         for b in batches:
             rec.submit(b)
         rec.close()
         dt = time.perf_counter() - t
+        cpu = time.process_time() - c
         st = rec.stats
         assert st.messages_written == n and st.dropped == 0, st
         size = st.bytes_written
-    print(f"throughput: {n} messages in {dt:.2f} s = {n / dt:,.0f} msg/s "
-          f"({size / n:.1f} bytes/message on disk, zstd)")
+    print(f"throughput: {n} messages in {dt:.2f} s = {n / dt:,.0f} msg/s, CPU "
+          f"{cpu / n * 1e6:.2f} us/message ({size / n:.1f} bytes/message on disk, zstd)")
     return n / dt
 
 

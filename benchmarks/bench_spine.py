@@ -7,6 +7,9 @@ Run: ``.venv/bin/python benchmarks/bench_spine.py [--n 200000] [--repeats 5]``
    :class:`~gateway.pipeline.SensorPipeline` in 512-byte chunks, records going to a real recorder
    writing MCAP to a temporary directory; sentences/s = N / (time until the file is closed). CPU
    microseconds per sentence from ``time.process_time`` (both threads). Median of the repeats.
+   Then the same CPU split in its parts, each alone on one thread: the driver (framer + decoder),
+   the pipeline (driver, stamping, records and samples, to a bus that keeps nothing), and the
+   recorder (encoding and writing the pipeline's record batches, file closed included).
 2. Live latency: the real daemon (:class:`~gateway.daemon.Gateway`) reads a pty that a writer
    thread feeds at a paced rate; for every raw record, the time from the stamp of its first byte
    (``t_rx``) to the moment the writer thread added it to the open MCAP chunk. p50/p99/max.
@@ -77,6 +80,49 @@ def throughput(n: int) -> tuple[float, float]:
         assert p.driver.counters.frames == n, p.driver.counters
         assert rec.stats.dropped == 0
     return n / dt, cpu / n * 1e6
+
+
+def parts(n: int) -> tuple[float, float, float]:
+    """CPU us/sentence of the driver alone, the pipeline alone and the recorder alone."""
+    cfg = parse_config('[[sensors]]\nname = "s"\ndriver = "nmea0183"\nport = "/dev/null"\n'
+                       '[record]\ndir = "."\n', "<bench>")
+    data = stream(n)
+    chunks = [data[i:i + 512] for i in range(0, len(data), 512)]
+    driver = DRIVERS["nmea0183"]({})
+    c = time.process_time()
+    for ch in chunks:
+        for f in driver.feed(ch, 0):
+            driver.decode(f)
+    t_driver = (time.process_time() - c) / n * 1e6
+    batches: list[Sequence[Record]] = []
+    declared: list[tuple[str, str, dict[str, str]]] = []
+    null: Bus[Record] = Bus()
+    null.subscribe("null", lambda b: True)
+    keep: Bus[Record] = Bus()
+    keep.subscribe("keep", lambda b: (batches.append(b), True)[1])
+    samples: Bus[Sample] = Bus()
+    p = SensorPipeline(cfg.sensors[0], DRIVERS["nmea0183"]({}), Clock(), null, samples)
+    mono = time.monotonic_ns
+    c = time.process_time()
+    for ch in chunks:
+        p.on_data(ch, mono())
+    t_pipeline = (time.process_time() - c) / n * 1e6
+    p = SensorPipeline(cfg.sensors[0], DRIVERS["nmea0183"]({}), Clock(), keep, samples,
+                       declare=lambda *a: declared.append(a))
+    for ch in chunks:
+        p.on_data(ch, mono())
+    with tempfile.TemporaryDirectory() as d:
+        rec = Recorder(Path(d), queue_size=10 * n, rotate_bytes=None, rotate_s=None)
+        for a in declared:
+            rec.declare(*a)
+        for b in batches:
+            rec.submit(b)
+        c = time.process_time()
+        rec.start()  # the writer thread drains the queue; this one waits in close()
+        rec.close()
+        t_recorder = (time.process_time() - c) / n * 1e6
+        assert rec.stats.dropped == 0
+    return t_driver, t_pipeline, t_recorder
 
 
 class _TimedRecorder(Recorder):
@@ -163,6 +209,10 @@ def main() -> None:
     print(f"framer+decoder+stamp+recorder, in process: median {statistics.median(rates):,.0f} "
           f"sentences/s over {args.repeats} runs of {args.n} (min {min(rates):,.0f}, "
           f"max {max(rates):,.0f}); CPU {statistics.median(cpus):.1f} us/sentence")
+    split = [parts(args.n) for _ in range(args.repeats)]
+    med = [statistics.median(x[i] for x in split) for i in range(3)]
+    print(f"  CPU in parts, each alone (median): framer+decoder {med[0]:.1f} us/sentence, "
+          f"pipeline (+ stamping, records, samples) {med[1]:.1f}, recorder {med[2]:.1f}")
     for rate in (60.0, 600.0):
         lat = live_latency(rate, args.seconds)
         print(f"receive-to-record latency on a pty at {rate:.0f} sentences/s "

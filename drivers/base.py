@@ -15,8 +15,47 @@ metadata.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field, fields
-from typing import Protocol, TypeAlias
+from dataclasses import MISSING, dataclass, field, fields, is_dataclass
+from typing import Any, Protocol, TypeAlias
+
+
+def fast_init(cls: type) -> None:
+    """Give a frozen, slotted dataclass a faster ``__init__``: same signature, same object.
+
+    A frozen dataclass's generated ``__init__`` sets each field with ``object.__setattr__`` looked
+    up anew per field (about 0.13 us a field: 0.8 us for a five-field record). The one made here
+    calls the slot descriptors' ``__set__``, bound once, and takes about half as long; the class
+    stays frozen (assignment still raises ``FrozenInstanceError``), hashable, comparable and a
+    dataclass (``fields``, ``replace``). Used for what is built per frame: frames, payloads and the
+    gateway's records and samples. A class it cannot handle exactly (not frozen or not slotted,
+    a ``default_factory``, an ``init=False`` or keyword-only field, a ``__post_init__``) is left
+    as it is.
+    """
+    params = getattr(cls, "__dataclass_params__", None)
+    if (not is_dataclass(cls) or params is None or not params.frozen
+            or "__slots__" not in cls.__dict__ or hasattr(cls, "__post_init__")):
+        return
+    fs = fields(cls)
+    if any(not f.init or f.kw_only or f.default_factory is not MISSING for f in fs):
+        return
+    ns: dict[str, Any] = {}
+    args: list[str] = []
+    body: list[str] = []
+    for i, f in enumerate(fs):
+        if f.default is MISSING:
+            args.append(f.name)
+        else:
+            ns[f"__fast_init_d{i}"] = f.default
+            args.append(f"{f.name}=__fast_init_d{i}")
+        ns[f"__fast_init_s{i}"] = cls.__dict__[f.name].__set__
+        body.append(f"    __fast_init_s{i}(self, {f.name})\n")
+    exec(f"def __init__(self, {', '.join(args)}):\n{''.join(body) or '    pass'}\n", ns)
+    init = ns["__init__"]
+    init.__qualname__ = f"{cls.__qualname__}.__init__"
+    init.__module__ = cls.__module__
+    init.__doc__ = cls.__init__.__doc__
+    init.__annotations__ = dict(getattr(cls.__init__, "__annotations__", {}))
+    type.__setattr__(cls, "__init__", init)
 
 
 @dataclass(frozen=True, slots=True)
@@ -126,6 +165,10 @@ class WaterSpeed:
 
 Payload: TypeAlias = Heading | Motion | Velocity | Position | DeviceTime | WaterSpeed
 
+for _cls in (Frame, Heading, Motion, Velocity, Position, DeviceTime, WaterSpeed):
+    fast_init(_cls)
+del _cls
+
 #: Payload type -> decoded topic suffix, ``/<sensor>/<suffix>``.
 TOPIC_OF: Mapping[type, str] = {
     Heading: "heading",
@@ -140,12 +183,39 @@ TOPIC_OF: Mapping[type, str] = {
 _FIELD_NAMES: dict[type, tuple[str, ...]] = {}
 
 
+def payload_fields(t: type) -> tuple[str, ...]:
+    """The field names of a payload type, in order (cached: ``dataclasses.fields`` is slow)."""
+    names = _FIELD_NAMES.get(t)
+    if names is None:
+        names = _FIELD_NAMES[t] = tuple(f.name for f in fields(t))
+    return names
+
+
+_DICT_OF: dict[type, Callable[[Any], dict[str, object]]] = {}
+
+
+def payload_dict_of(t: type) -> Callable[[Any], dict[str, object]]:
+    """The function that turns a payload of type ``t`` into its dict (see :func:`payload_dict`).
+
+    Generated once per type, one attribute read and test per field: two to three times faster
+    than a comprehension over the field names with ``getattr`` (it runs for every payload).
+    """
+    fn = _DICT_OF.get(t)
+    if fn is None:
+        names = payload_fields(t)
+        assert all(n.isidentifier() for n in names)
+        lines = [f"    v = p.{n}\n    if v is not None:\n        d[{n!r}] = v\n" for n in names]
+        ns: dict[str, Any] = {}
+        exec(f"def payload_dict(p):\n    d = {{}}\n{''.join(lines)}    return d\n", ns)
+        fn = _DICT_OF[t] = ns["payload_dict"]
+        fn.__qualname__ = fn.__name__ = f"payload_dict_{t.__name__}"
+    return fn
+
+
 def payload_dict(p: Payload) -> dict[str, object]:
     """The payload as a JSON-ready dict, fields that were not sent left out."""
-    names = _FIELD_NAMES.get(type(p))
-    if names is None:  # dataclasses.fields() is slow; this runs once per payload type
-        names = _FIELD_NAMES[type(p)] = tuple(f.name for f in fields(p))
-    return {n: v for n in names if (v := getattr(p, n)) is not None}
+    fn = _DICT_OF.get(type(p)) or payload_dict_of(type(p))
+    return fn(p)
 
 
 # ---------------------------------------------------------------------------------------------

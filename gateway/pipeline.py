@@ -14,7 +14,7 @@ import json
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from drivers.base import TOPIC_OF, Driver, Frame, Payload, payload_dict
+from drivers.base import TOPIC_OF, Driver, Frame, Payload, payload_dict_of
 from gateway.bus import Bus
 from gateway.clock import Clock
 from gateway.config import SensorConfig
@@ -74,6 +74,8 @@ class SensorPipeline:
         self.raw_topic = f"/raw/{cfg.name}"
         self._topics: dict[type, tuple[str, str]] = {
             t: (f"/{cfg.name}/{suffix}", schema_for_payload(t)) for t, suffix in TOPIC_OF.items()}
+        #: payload type -> (topic, schema, payload_dict function), once its topic is declared
+        self._kinds: dict[type, tuple[str, str, Callable[[Payload], dict[str, object]]]] = {}
         self._declared: set[str] = set()
         self._metadata = {
             "sensor": cfg.name,
@@ -94,6 +96,14 @@ class SensorPipeline:
             if self.declare is not None:
                 self.declare(topic, schema, self._metadata)
 
+    def _kind(self, t: type) -> tuple[str, str, Callable[[Payload], dict[str, object]]]:
+        """Topic, schema and :func:`~drivers.base.payload_dict` of payload type ``t``; declares
+        the topic the first time. KeyError for a type that has no topic (not in ``TOPIC_OF``)."""
+        topic, schema = self._topics[t]
+        self._declare(topic, schema)
+        k = self._kinds[t] = (topic, schema, payload_dict_of(t))
+        return k
+
     # -- StreamSink -------------------------------------------------------------------------
 
     def on_data(self, data: bytes, t_rx_mono_ns: int) -> None:
@@ -105,21 +115,26 @@ class SensorPipeline:
         raw_topic = self.raw_topic
         decode = self.driver.decode
         record_raw = self.record_raw
+        kinds = self._kinds
+        name = self.name
         recs: list[Record] = []
         samples: list[Sample] = []
+        # The frames of a chunk mostly share one stamp (that of the chunk): converted once.
+        t_mono: int | None = None
+        t_utc = t_valid = 0
         for f in frames:
-            t_utc = utc(f.t_rx_mono_ns)
+            t = f.t_rx_mono_ns
+            if t != t_mono:
+                t_mono = t
+                t_utc = utc(t)
+                t_valid = t_utc - latency
             if record_raw:
                 recs.append(Record(raw_topic, "gateway.Raw", t_utc, t_utc, {"data": f.data}))
             payloads: list[Payload] | tuple[Payload, ...] = decode(f)  # type: ignore[assignment]
-            if payloads:
-                t_valid = t_utc - latency
-                for p in payloads:
-                    topic, schema = self._topics[type(p)]
-                    if topic not in self._declared:
-                        self._declare(topic, schema)
-                    recs.append(Record(topic, schema, t_utc, t_valid, payload_dict(p)))
-                    samples.append(Sample(self.name, f.t_rx_mono_ns, t_utc, t_valid, p))
+            for p in payloads:
+                k = kinds.get(type(p)) or self._kind(type(p))
+                recs.append(Record(k[0], k[1], t_utc, t_valid, k[2](p)))
+                samples.append(Sample(name, t, t_utc, t_valid, p))
         self.link.last_frame_mono_ns = frames[-1].t_rx_mono_ns
         self.records.publish(recs)
         if samples:
@@ -138,16 +153,15 @@ class SensorPipeline:
         frames: list[Frame] = feed_can(can_id, data, t_rx_mono_ns) if feed_can is not None else []
         latency = self.latency_ns
         decode = self.driver.decode
+        kinds = self._kinds
         for f in frames:
             payloads: list[Payload] | tuple[Payload, ...] = decode(f)  # type: ignore[assignment]
             if payloads:
                 t_msg = utc(f.t_rx_mono_ns)
                 t_valid = t_msg - latency
                 for p in payloads:
-                    topic, schema = self._topics[type(p)]
-                    if topic not in self._declared:
-                        self._declare(topic, schema)
-                    recs.append(Record(topic, schema, t_msg, t_valid, payload_dict(p)))
+                    k = kinds.get(type(p)) or self._kind(type(p))
+                    recs.append(Record(k[0], k[1], t_msg, t_valid, k[2](p)))
                     samples.append(Sample(self.name, f.t_rx_mono_ns, t_msg, t_valid, p))
         self.link.last_frame_mono_ns = t_rx_mono_ns
         self.records.publish(recs)

@@ -3,6 +3,9 @@
 The event loop must never wait for a disk, so :meth:`Recorder.submit` only appends a batch to a
 bounded in-memory queue (or drops and counts it when the queue is full) and a writer thread does
 the rest: JSON-encoding, MCAP chunks (zstd), periodic flushes, rotation, and surviving write errors.
+The encoding and the MCAP records are :mod:`gateway.mcapio`'s
+(:func:`~gateway.mcapio.encode_message`, :class:`~gateway.mcapio.McapWriter`): a batch is encoded
+and added to the open chunk in one loop.
 
 What a crash costs
     Every file has its final name from the moment it is opened (no ``.active`` rename step): a
@@ -21,11 +24,9 @@ Layout of every file
 
 from __future__ import annotations
 
-import base64
 import contextlib
 import json
 import logging
-import math
 import os
 import threading
 import time
@@ -33,18 +34,16 @@ from collections import deque
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
-from operator import index
 from pathlib import Path
-from typing import IO, Any, Final
-
-from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, Writer
+from typing import IO, Final
 
 from gateway import __version__
 from gateway.errors import RecorderError
+from gateway.mcapio import McapWriter, encode_message
 from gateway.samples import Record
 from gateway.schemas import DRAFT, SCHEMAS
 
-__all__ = ["FSYNC_S", "Recorder", "RecorderStats", "file_name"]
+__all__ = ["FSYNC_S", "Recorder", "RecorderStats", "encode_message", "file_name"]
 
 log = logging.getLogger(__name__)
 
@@ -52,11 +51,6 @@ log = logging.getLogger(__name__)
 FSYNC_S: Final = 5.0
 
 _MIB = 1024 * 1024
-# A Message record inside a chunk: opcode 1 + length 8 + channel 2 + sequence 4 + two times 16.
-_MESSAGE_OVERHEAD = 31
-# The writer never finalises a chunk by itself: we do it (Writer.flush) at chunk_size or flush_s,
-# which keeps the size estimate exact and the flush policy in one place.
-_NEVER = 1 << 62
 
 
 class _Rotate:
@@ -146,93 +140,43 @@ def _iso(utc_ns: int) -> str:
     return t.strftime("%Y-%m-%dT%H:%M:%S.%f")[:-3] + "Z"
 
 
-def _json_default(o: object) -> object:
-    # Called by the C encoder only for what JSON does not know: keep the common cases cheap.
-    if isinstance(o, bytes | bytearray | memoryview):
-        return base64.b64encode(o).decode("ascii")
-    if isinstance(o, Mapping):
-        return dict(o)
-    tolist = getattr(o, "tolist", None)  # numpy scalars and arrays
-    if callable(tolist):
-        return tolist()
-    if isinstance(o, set | frozenset):
-        return sorted(o, key=repr)
-    raise TypeError(f"cannot JSON-encode {type(o).__name__}")
-
-
-_ENCODER: Final = json.JSONEncoder(
-    separators=(",", ":"), default=_json_default, allow_nan=False, check_circular=False
-)
-
-
-def _finite(o: object) -> object:
-    """The value with NaN and infinities replaced by null (they are not JSON)."""
-    if isinstance(o, float):
-        return o if math.isfinite(o) else None
-    if isinstance(o, Mapping):
-        return {k: _finite(v) for k, v in o.items()}
-    if isinstance(o, list | tuple):
-        return [_finite(v) for v in o]
-    tolist = getattr(o, "tolist", None)
-    if callable(tolist):
-        return _finite(tolist())
-    return o
-
-
-def encode_message(message: Mapping[str, object]) -> bytes:
-    """A message as compact JSON bytes; ``bytes`` as base64, NaN/inf as null.
-
-    Raises
-    ------
-    TypeError
-        For a value JSON cannot represent.
-    """
-    try:
-        return _ENCODER.encode(message).encode()
-    except ValueError:
-        # allow_nan=False raised: a non-finite float. Rare, so only then walk the message.
-        return _ENCODER.encode(_finite(message)).encode()
-
-
 class _File:
     """One open recording: the MCAP writer, its stream and its per-file registrations."""
 
-    __slots__ = (
-        "channels",
-        "messages",
-        "on_disk",
-        "path",
-        "pending",
-        "schemas",
-        "start_utc_ns",
-        "stream",
-        "unflushed",
-        "writer",
-    )
+    __slots__ = ("flushed", "on_disk", "path", "schemas", "start_utc_ns", "stream", "writer")
 
-    def __init__(self, path: Path, stream: IO[bytes], start_utc_ns: int) -> None:
+    def __init__(self, path: Path, stream: IO[bytes], start_utc_ns: int, chunk_size: int,
+                 recorder: Recorder) -> None:
         self.path = path
         self.stream = stream
         self.start_utc_ns = start_utc_ns
-        # Chunking is ours (see _NEVER): compression zstd, summary and indexes on finish().
-        # Any: mcap's Writer ships py.typed but leaves flush/finish unannotated.
-        self.writer: Any = Writer(stream, chunk_size=_NEVER, compression=CompressionType.ZSTD)
+        # Chunks are finalised by us (auto_chunk off): at chunk_size, add_records stops and
+        # _write_batch flushes, so that the flush policy is in one place. zstd, summary and
+        # indexes on finish().
+        self.writer = McapWriter(
+            stream, chunk_size=chunk_size, auto_chunk=False,
+            on_new_topic=lambda topic, schema: recorder._register(self, topic, schema, {}),
+            on_bad_record=recorder._bad_record)
         self.schemas: dict[str, int] = {}
-        #: topic -> [channel id, sequence counter]
-        self.channels: dict[str, list[int]] = {}
         #: bytes handed to the stream so far (updated by the writer thread after each flush, so
         #: that ``stats`` never takes the stream's lock, which a slow write holds)
         self.on_disk = 0
-        #: bytes added to the open chunk (exact for messages)
-        self.pending = 0
-        #: messages added since the last flush: what a write error would lose
-        self.unflushed = 0
-        #: messages added to this file
-        self.messages = 0
+        #: writer.messages at the last flush
+        self.flushed = 0
+
+    @property
+    def messages(self) -> int:
+        """Messages added to this file."""
+        return self.writer.messages
+
+    @property
+    def unflushed(self) -> int:
+        """Messages added since the last flush: what a write error would lose."""
+        return self.writer.messages - self.flushed
 
     def size(self) -> int:
         """The file's size once the open chunk is written (about: the chunk is compressed)."""
-        return self.on_disk + self.pending
+        return self.on_disk + self.writer.buffered
 
 
 class Recorder:
@@ -464,9 +408,9 @@ class Recorder:
                 break
             except FileExistsError:
                 suffix += 1  # two files within the same millisecond
-        f = _File(path, stream, start)
+        f = _File(path, stream, start, self.chunk_size, self)
         try:
-            f.writer.start(library=f"ship-sensor-gateway/{__version__} {LIBRARY_IDENTIFIER}")
+            f.writer.start(library=f"ship-sensor-gateway/{__version__}")
             f.writer.add_metadata(
                 "gateway.recording",
                 {
@@ -492,26 +436,25 @@ class Recorder:
         self._files.append(path)
         self._file = f
 
-    def _register(self, f: _File, topic: str, schema: str, metadata: dict[str, str]) -> list[int]:
+    def _register(self, f: _File, topic: str, schema: str, metadata: dict[str, str]) -> None:
         sid = f.schemas.get(schema)
         if sid is None:
             body = SCHEMAS.get(schema) or {"$schema": DRAFT, "title": schema}
             data = json.dumps(body, separators=(",", ":")).encode()
             sid = f.writer.register_schema(schema, "jsonschema", data)
             f.schemas[schema] = sid
-            f.pending += 40 + len(schema) + len(data)
-        cid = f.writer.register_channel(topic, "json", sid, metadata)
-        f.pending += 40 + len(topic) + sum(len(k) + len(v) + 8 for k, v in metadata.items())
-        ch = [cid, 0]
-        f.channels[topic] = ch
-        return ch
+        f.writer.register_channel(topic, "json", sid, metadata)
+
+    def _bad_record(self, r: Record, e: Exception) -> None:
+        """A record that cannot be written (its message is not JSON, a time is not an integer in
+        range): left out, counted by the writer, and the last error."""
+        self._last_error = f"{r.topic}: {e}"
 
     def _flush(self, f: _File) -> None:
         """Finalise the open chunk and hand everything to the OS (not fsync)."""
         f.writer.flush()
         f.on_disk = f.stream.tell()
-        f.pending = 0
-        f.unflushed = 0
+        f.flushed = f.writer.messages
 
     def _finish(self, f: _File) -> None:
         """Summary and indexes, then close: the clean end of a file. Raises OSError from the disk,
@@ -521,7 +464,7 @@ class Recorder:
         os.fsync(f.stream.fileno())
         size = f.stream.tell()
         f.stream.close()
-        f.unflushed = 0
+        f.flushed = f.writer.messages
         self._file = None
         self._closed_bytes += size
 
@@ -546,7 +489,7 @@ class Recorder:
         if f is not None:
             lost = f.unflushed
             self._messages -= lost
-            f.unflushed = 0
+            f.flushed = f.writer.messages
             self._abandon(f)
             with self._lock:
                 self._dropped += lost
@@ -554,76 +497,30 @@ class Recorder:
     def _write_batch(self, f: _File, batch: Sequence[Record]) -> None:
         """Encode and add a batch; finalise chunks at ``chunk_size``. Raises OSError from the disk.
 
-        The hot loop: locals only, counters settled once per batch.
+        The per-record loop is :meth:`McapWriter.add_records`; the counters are settled once per
+        batch (and also when the disk fails half-way: what was not consumed is dropped, what was
+        added since the last flush is settled by :meth:`_write_failed`).
         """
-        channels = f.channels
-        add = f.writer.add_message
-        encode = _ENCODER.encode
-        chunk_size = self.chunk_size
-        pending = f.pending
-        written = 0  # added since the last flush of this batch, not yet in f.unflushed
-        bad = 0
-        done = 0  # records consumed (written or bad)
+        w = f.writer
+        n = len(batch)
+        added0 = w.messages
+        bad0 = w.bad_records
+        w.position = 0
         try:
-            for r in batch:
-                ch = channels.get(r.topic)
-                if ch is None:
-                    ch = self._register(f, r.topic, r.schema, {})
-                    pending = f.pending
-                try:
-                    data = encode(r.message).encode()
-                except ValueError:
-                    try:
-                        data = encode_message(r.message)
-                    except (TypeError, ValueError) as e:
-                        bad += 1
-                        done += 1
-                        self._last_error = f"{r.topic}: {e}"
-                        continue
-                except TypeError as e:
-                    bad += 1
-                    done += 1
-                    self._last_error = f"{r.topic}: {e}"
-                    continue
-                try:
-                    # Checked before add(): mcap would fail half-way through the record and leave
-                    # the open chunk corrupt. index() accepts numpy integers, refuses floats.
-                    lt = index(r.log_time_ns)
-                    pt = index(r.publish_time_ns)
-                    if lt < 0 or pt < 0 or lt >> 64 or pt >> 64:
-                        raise ValueError(f"time out of range: {lt}, {pt}")
-                except (TypeError, ValueError) as e:
-                    bad += 1
-                    done += 1
-                    self._last_error = f"{r.topic}: {e}"
-                    continue
-                seq = ch[1] = (ch[1] + 1) & 0xFFFFFFFF
-                add(ch[0], lt, data, pt, seq)
-                written += 1
-                done += 1
-                pending += _MESSAGE_OVERHEAD + len(data)
-                f.pending = pending
-                if pending >= chunk_size:
-                    f.unflushed += written
-                    written = 0
+            i = 0
+            while True:
+                i = w.add_records(batch, i)
+                if w.buffered >= self.chunk_size:
                     self._flush(f)
-                    pending = 0
-        except Exception:
-            # What is in f.unflushed is settled by _write_failed; the rest of the batch is lost.
-            f.unflushed += written
-            self._messages += done - bad
+                if i >= n:
+                    break
+        finally:
+            bad = w.bad_records - bad0
+            self._messages += w.messages - added0
             self._encode_errors += bad
             with self._lock:
-                self._depth -= len(batch)
-                self._dropped += bad + len(batch) - done
-            raise
-        f.unflushed += written
-        f.messages += done - bad
-        self._messages += done - bad
-        self._encode_errors += bad
-        with self._lock:
-            self._depth -= len(batch)
-            self._dropped += bad
+                self._depth -= n
+                self._dropped += bad + n - w.position
 
     def _due_rotation(self, f: _File) -> bool:
         # A file without messages never rotates by size: with a limit below the size of the
@@ -649,7 +546,7 @@ class Recorder:
         elif isinstance(item, _Declare):
             prev = self._declared.get(item.topic)
             self._declared[item.topic] = (item.schema, item.metadata)
-            if item.topic not in f.channels or prev != (item.schema, item.metadata):
+            if not f.writer.has_topic(item.topic) or prev != (item.schema, item.metadata):
                 # A topic first seen undeclared (empty metadata) or re-declared gets a new channel
                 # with the same topic: MCAP allows it and readers group by topic.
                 self._register(f, item.topic, item.schema, item.metadata)
@@ -711,7 +608,7 @@ class Recorder:
                     self._rotate_now()
                     last_flush = last_fsync = now
                 elif now - last_flush >= flush_s:
-                    if f.unflushed or f.pending:
+                    if f.unflushed or f.writer.buffered:
                         self._flush(f)
                     last_flush = now
                     if now - last_fsync >= FSYNC_S:

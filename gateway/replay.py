@@ -17,16 +17,12 @@ Gaps (a raw topic silent for longer than ``gap_s``) are reported and written to
 from __future__ import annotations
 
 import json
-import struct
 import sys
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO, Any, Protocol
-
-from mcap.records import MessageIndex
-from mcap.writer import CompressionType, Writer
+from typing import IO, Protocol
 
 from drivers import DRIVERS
 from gateway import __version__
@@ -34,9 +30,8 @@ from gateway.bus import Bus
 from gateway.clock import FixedOffsetClock, iso_utc
 from gateway.config import GatewayConfig, parse_config
 from gateway.errors import ConfigError, RecordingError
-from gateway.mcapio import DecodedMessage, iter_messages, read_file_metadata
+from gateway.mcapio import DecodedMessage, McapWriter, iter_messages, read_file_metadata
 from gateway.pipeline import SensorPipeline
-from gateway.recorder import encode_message
 from gateway.samples import Record, Sample
 from gateway.schemas import DRAFT, SCHEMAS
 
@@ -50,30 +45,23 @@ class Processor(Protocol):
     def process(self, samples: Sequence[Sample]) -> list[Record]: ...
 
 
-_MESSAGE_HEAD = struct.Struct("<BQHIQQ")
-_OP_MESSAGE = 0x05
-
-
-class _MessageIndex(MessageIndex):
-    """mcap's MessageIndex, written in one piece rather than eight bytes at a time."""
-
-    def write(self, stream: Any) -> None:
-        recs = self.records
-        stream.start_record(0x07)
-        stream.write(struct.pack("<HI", self.channel_id, len(recs) * 16))
-        flat = [v for pair in recs for v in pair]
-        stream.write(struct.pack(f"<{len(flat)}Q", *flat))
-        stream.finish_record()
-
-
 class DeterministicWriter:
     """An MCAP writer whose bytes depend only on what it is given (no clocks, no timers).
+
+    The records go through :meth:`gateway.mcapio.McapWriter.add_records` (the recorder's encoding
+    and layout), and chunks close by size only (past 1 MiB, as mcap's writer closes them).
 
     Parameters
     ----------
     out : path or binary stream
     file_metadata : mapping
         Metadata records written first (``gateway.config`` ...).
+
+    Raises
+    ------
+    TypeError, ValueError
+        From :meth:`write`, for a record that cannot be written (its message is not JSON, a time
+        is not an integer in range): replay output is never silently incomplete.
     """
 
     def __init__(self, out: str | Path | IO[bytes],
@@ -84,20 +72,23 @@ class DeterministicWriter:
         else:
             self._stream = out
         self._chunk_size = 1024 * 1024
-        self._w: Any = Writer(self._stream, chunk_size=self._chunk_size,
-                              compression=CompressionType.ZSTD)
+        self._w = McapWriter(self._stream, chunk_size=self._chunk_size, auto_chunk=True,
+                             on_new_topic=self._channel, on_bad_record=self._bad)
         self._w.start(library=f"ship-sensor-gateway/{__version__}")
         for name, data in file_metadata.items():
             self._w.add_metadata(name, dict(data))
         self._schemas: dict[str, int] = {}
-        self._channels: dict[str, list[int]] = {}
         self._declared: dict[str, tuple[str, dict[str, str]]] = {}
-        self.messages = 0
+
+    @property
+    def messages(self) -> int:
+        """Messages written so far."""
+        return self._w.messages
 
     def declare(self, topic: str, schema: str, metadata: Mapping[str, str]) -> None:
         self._declared.setdefault(topic, (schema, dict(metadata)))
 
-    def _channel(self, topic: str, schema: str) -> list[int]:
+    def _channel(self, topic: str, schema: str) -> None:
         schema, meta = self._declared.get(topic, (schema, {}))
         sid = self._schemas.get(schema)
         if sid is None:
@@ -105,47 +96,16 @@ class DeterministicWriter:
             sid = self._w.register_schema(
                 schema, "jsonschema", json.dumps(body, separators=(",", ":")).encode())
             self._schemas[schema] = sid
-        ch = self._channels[topic] = [self._w.register_channel(topic, "json", sid, meta), 0]
-        return ch
+        self._w.register_channel(topic, "json", sid, meta)
+
+    @staticmethod
+    def _bad(r: Record, e: Exception) -> None:
+        raise e
 
     def write(self, records: Iterable[Record]) -> None:
-        # The bytes are exactly what mcap's ``Writer.add_message`` produces (statistics, chunk
-        # builder, message index), without its per-message dataclass and field-by-field writes.
-        w = self._w
-        stats = w._Writer__statistics
-        cb = w._Writer__chunk_builder
-        counts = stats.channel_message_counts
-        indices = cb.message_indices
-        chunk_size = self._chunk_size
-        pack = _MESSAGE_HEAD.pack
-        channels = self._channels
-        for r in records:
-            ch = channels.get(r.topic) or self._channel(r.topic, r.schema)
-            cid = ch[0]
-            seq = ch[1] = ch[1] + 1
-            data = encode_message(r.message)
-            t = r.log_time_ns
-            if stats.message_count == 0 or t < stats.message_start_time:
-                stats.message_start_time = t
-            if t > stats.message_end_time:
-                stats.message_end_time = t
-            counts[cid] += 1
-            stats.message_count += 1
-            if cb.num_messages == 0 or t < cb.message_start_time:
-                cb.message_start_time = t
-            if t > cb.message_end_time:
-                cb.message_end_time = t
-            idx = indices.get(cid)
-            if idx is None:
-                idx = indices[cid] = _MessageIndex(channel_id=cid, records=[])
-            buf = cb.record_writer._buffer
-            idx.records.append((t, buf.tell()))
-            cb.num_messages += 1
-            buf.write(pack(_OP_MESSAGE, 22 + len(data), cid, seq, t, r.publish_time_ns))
-            buf.write(data)
-            if buf.tell() > chunk_size:
-                w._Writer__finalize_chunk()
-            self.messages += 1
+        # One call per recorded frame in a replay: the common list is passed on as it is.
+        self._w.add_records(records if type(records) is list or isinstance(records, Sequence)
+                            else list(records))
 
     def close(self) -> None:
         self._w.finish()

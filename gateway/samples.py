@@ -19,6 +19,7 @@ from drivers.base import (
     Position,
     Velocity,
     WaterSpeed,
+    fast_init,
     payload_dict,
 )
 
@@ -88,3 +89,8 @@ class Record:
     log_time_ns: int
     publish_time_ns: int
     message: Mapping[str, object]
+
+
+# Built for every frame (a raw record, then a record and a sample per payload): the faster __init__.
+fast_init(Sample)
+fast_init(Record)

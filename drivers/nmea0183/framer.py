@@ -197,6 +197,11 @@ class NmeaFramer:
                         continue
                     else:
                         return out
+                elif pos < n and data[pos] == _DOLLAR:
+                    # The common case: the next sentence starts right after the last one.
+                    self._in_garbage = False
+                    st = pos
+                    t_first = t_rx_mono_ns
                 else:
                     # Hunt for a start character; what lies before it is garbage.
                     s = find(b"$", pos)
@@ -250,22 +255,41 @@ class NmeaFramer:
                 continue
             line = data[st:pos]
             st = -1
-            # Content between the start character and the terminator.
-            cend = len(line) - 2 if line.endswith(b"\r\n") else len(line) - 1
-            content = line[1:cend]
-            if content.translate(None, _PRINTABLE):
-                c.malformed += 1
-                continue
+            # Content between the start character and the terminator: printable ASCII, i.e.
+            # what is left of the line without its printable bytes is the terminator alone.
+            if line.endswith(b"\r\n"):
+                cend = len(line) - 2
+                if line.translate(None, _PRINTABLE) != b"\r\n":
+                    c.malformed += 1
+                    continue
+            else:
+                cend = len(line) - 1
+                if line.translate(None, _PRINTABLE) != b"\n":
+                    c.malformed += 1
+                    continue
             star = cend - 3
             if star >= 1 and line[star] == _STAR:
                 expect = _HEX.get(line[star + 1 : cend])
                 if expect is None or star == 1 or line.find(b"*", 1, star) >= 0:
                     c.malformed += 1
                     continue
-                if _xor_checksum(line[1:star]) != expect:
+                if star <= 129:
+                    # _xor_checksum(line[1:star]), inline (a body of at most 128 bytes)
+                    x = int.from_bytes(line[1:star], "little")
+                    x ^= x >> 8
+                    x ^= x >> 16
+                    x ^= x >> 32
+                    x ^= x >> 64
+                    x ^= x >> 128
+                    x ^= x >> 256
+                    x ^= x >> 512
+                    if x & 0xFF != expect:
+                        c.checksum_errors += 1
+                        continue
+                elif _xor_checksum(line[1:star]) != expect:
                     c.checksum_errors += 1
                     continue
-            elif b"*" in content or not content:
+            elif b"*" in line[1:cend] or cend == 1:
                 c.malformed += 1
                 continue
             elif self._required:

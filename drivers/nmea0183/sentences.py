@@ -38,6 +38,7 @@ converted exactly, see :func:`_exact`) and they fail loudly, which is what the c
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from datetime import date
@@ -221,8 +222,10 @@ def _time_of_day_ns(s: str) -> int:
     return ((hh * 60 + mm) * 60 + ss) * 1_000_000_000 + ns
 
 
+@functools.lru_cache(maxsize=64)
 def _epoch_day(year: int, month: int, day: int) -> int:
-    """Days from 1970-01-01 to the date (proleptic Gregorian)."""
+    """Days from 1970-01-01 to the date (proleptic Gregorian). Cached: the date of an RMC or ZDA
+    stream changes once a day (an invalid date raises and is not cached)."""
     try:
         return date(year, month, day).toordinal() - _EPOCH_ORDINAL
     except ValueError:
@@ -782,6 +785,14 @@ def conventions() -> dict[str, str]:
 # ---------------------------------------------------------------------------------------------
 
 
+#: Address -> (kind, row) for addresses that need no subtype
+#: dispatch: standard sentences of any talker (``"GPRMC"`` -> ``"RMC"``) and proprietary rows
+#: without subtypes. Filled as addresses are seen, bounded; an entry whose key the table now maps to
+#: another row (a row added or replaced later) is looked up again.
+_DISPATCH: dict[str, tuple[str, Row | None]] = {}
+_DISPATCH_SIZE = 1024
+
+
 def _count_kind(counters: Counters, kind: str) -> None:
     by_kind = counters.by_kind
     if kind not in by_kind and len(by_kind) >= MAX_KINDS:
@@ -818,29 +829,42 @@ def decode_sentence(data: bytes, counters: Counters) -> list[Payload]:
         counters.malformed += 1
         return []
     address = fields[0]
-    if not address.isalnum():
-        counters.malformed += 1
-        return []
+    hit = _DISPATCH.get(address)
     row: Row | None
-    if address[0] == "P":
-        kind = address
-        row = SENTENCES.get(address)
-        if row is not None and (row.subtypes or row.decode is None):
-            sub = fields[1] if len(fields) > 1 else ""
-            subrow = row.subtypes.get(sub)
-            if subrow is not None:
-                row, kind = subrow, f"{address},{sub}"
-            elif row.decode is None:
-                row = None
-                if sub.isalnum() and len(sub) <= 8:
-                    kind = f"{address},{sub}"
+    if hit is not None and hit[1] is SENTENCES.get(hit[0]):
+        kind, row = hit
     else:
-        if len(address) < 5:
+        if not address.isalnum():
             counters.malformed += 1
             return []
-        kind = address[2:]
-        row = SENTENCES.get(kind)
-    _count_kind(counters, kind)
+        if address[0] == "P":
+            kind = address
+            row = SENTENCES.get(address)
+            if row is not None and (row.subtypes or row.decode is None):
+                sub = fields[1] if len(fields) > 1 else ""
+                subrow = row.subtypes.get(sub)
+                if subrow is not None:
+                    row, kind = subrow, f"{address},{sub}"
+                elif row.decode is None:
+                    row = None
+                    if sub.isalnum() and len(sub) <= 8:
+                        kind = f"{address},{sub}"
+            elif len(_DISPATCH) < _DISPATCH_SIZE:
+                _DISPATCH[address] = (address, row)
+        else:
+            if len(address) < 5:
+                counters.malformed += 1
+                return []
+            kind = address[2:]
+            row = SENTENCES.get(kind)
+            if len(_DISPATCH) < _DISPATCH_SIZE:
+                _DISPATCH[address] = (kind, row)
+    by_kind = counters.by_kind
+    seen = by_kind.get(kind)
+    if seen is not None:
+        by_kind[kind] = seen + 1
+    else:
+        _count_kind(counters, kind)
     if row is None or row.decode is None:
         counters.unknown += 1
         return []

@@ -424,3 +424,27 @@ def test_driver_reset_and_conventions() -> None:
     assert d.conventions["PSXN,23"].endswith("heave m positive down")
     assert set(d.conventions) >= {"HDT", "HDM", "HDG", "THS", "ROT", "VTG", "RMC", "ZDA", "GGA",
                                   "XDR", "PASHR", "PSXN,23", "PSXN,24"}
+
+
+def test_the_address_cache_follows_the_table(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Decoding remembers which row an address uses; a row added or replaced later is used."""
+    from drivers.base import Heading as H
+    from drivers.nmea0183.sentences import Row
+
+    line = nmea("GPXYZ,1.5")
+    c = Counters()
+    assert decode_sentence(line, c) == [] and c.unknown == 1 and c.by_kind == {"XYZ": 1}
+    monkeypatch.setitem(SENTENCES, "XYZ", Row(lambda f: [H(heading_deg=float(f[1]))], "", "", 2))
+    assert decode_sentence(line, c) == [H(heading_deg=1.5)]
+    assert c.decoded == 1 and c.by_kind == {"XYZ": 2}
+    monkeypatch.setitem(SENTENCES, "XYZ", Row(lambda f: [H(rot_deg_s=float(f[1]))], "", "", 2))
+    assert decode_sentence(line, c) == [H(rot_deg_s=1.5)]
+    monkeypatch.delitem(SENTENCES, "XYZ")
+    assert decode_sentence(line, c) == [] and c.unknown == 2
+    # the same for a proprietary address without subtypes, and subtypes still dispatch per field
+    assert decode_sentence(nmea("PXYZ,1"), c) == [] and c.by_kind["PXYZ"] == 1
+    hdt = decode_sentence(nmea("HEHDT,10.0,T"), c)
+    sxn = decode_sentence(nmea("PSXN,23,1.0,2.0,3.0,0.5"), c)
+    assert hdt == decode_sentence(nmea("HEHDT,10.0,T"), c)
+    assert sxn and decode_sentence(nmea("PSXN,22,0.1,0.2"), c) == []
+    assert c.by_kind["PSXN,23"] == 1 and c.by_kind["PSXN,22"] == 1

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import io
+import random
 from pathlib import Path
+from typing import IO, Any
 
 import pytest
 from mcap.reader import make_reader
@@ -216,3 +219,283 @@ def test_early_close_of_the_stream(tmp_path: Path) -> None:
     assert stream.files[0].done  # closed, file released
     with pytest.raises(StopIteration):
         next(stream)
+
+
+# ------------------------------------------------------------------------- writing: McapWriter
+
+
+def _writer_scenario(w: Any, n: int = 6000) -> None:
+    """The same calls on mcap's Writer and on ours: metadata, schemas and channels registered
+    before and between messages, flushes (one with an empty chunk), several chunks by size."""
+    rnd = random.Random(7)
+    w.start(library="test/1", profile="")
+    w.add_metadata("gateway.config", {"toml": "a = 1", "é": "ü"})
+    s1 = w.register_schema("gateway.Event", "jsonschema", b'{"title":"gateway.Event"}')
+    c1 = w.register_channel("/a", "json", s1, {"driver": "nmea0183"})
+    c2 = w.register_channel("/b", "json", s1, {})
+    w.flush()  # channels only: no chunk yet
+    c3 = 0
+    for i in range(n):
+        t = T0 + rnd.randrange(10**9) + i * 1000  # out of order within a chunk
+        w.add_message(c1 if rnd.random() < 0.6 else c2, t, b"x" * rnd.randrange(1, 200), t - 5,
+                      i % 1000)
+        if i == n // 3:
+            s2 = w.register_schema("gateway.Raw", "jsonschema", b"{}")
+            c3 = w.register_channel("/c", "json", s2, {"z": "q"})
+            w.add_metadata("second", {})
+        if c3 and i % 7 == 0:
+            w.add_message(c3, t, b"yy", t, 0)
+        if i % 2999 == 0:
+            w.flush()
+    w.finish()
+
+
+def test_mcap_writer_writes_the_bytes_of_mcaps_writer() -> None:
+    from mcap.writer import CompressionType, Writer
+
+    from gateway.mcapio import McapWriter
+
+    theirs, ours = io.BytesIO(), io.BytesIO()
+    _writer_scenario(Writer(theirs, chunk_size=50_000, compression=CompressionType.ZSTD))
+    _writer_scenario(McapWriter(ours, chunk_size=50_000))
+    assert ours.getvalue() == theirs.getvalue()
+    for w in (Writer(theirs := io.BytesIO()), McapWriter(ours := io.BytesIO())):
+        w.start(library="empty")
+        w.finish()  # no message at all
+    assert ours.getvalue() == theirs.getvalue()
+
+
+def test_mcap_writer_file_reads_back_with_the_mcap_reader_and_crcs(tmp_path: Path) -> None:
+    from gateway.mcapio import McapWriter
+
+    path = tmp_path / "w.mcap"
+    with path.open("wb") as f:
+        _writer_scenario(McapWriter(f, chunk_size=50_000))
+    with path.open("rb") as f:
+        reader = make_reader(f, validate_crcs=True)
+        summary = reader.get_summary()
+        assert summary is not None and summary.statistics is not None
+        assert len(summary.chunk_indexes) > 5
+        assert {c.compression for c in summary.chunk_indexes} == {"zstd"}
+        assert all(c.message_index_offsets for c in summary.chunk_indexes)
+        msgs = list(reader.iter_messages())
+        assert len(msgs) == summary.statistics.message_count
+        assert sum(summary.statistics.channel_message_counts.values()) == len(msgs)
+        assert [m.log_time for _, _, m in msgs] == sorted(m.log_time for _, _, m in msgs)
+        assert {c.topic for c in summary.channels.values()} == {"/a", "/b", "/c"}
+        md = list(reader.iter_metadata())
+        assert [m.name for m in md] == ["gateway.config", "second"]
+    # and with ours, which checks the chunk CRCs too
+    st = iter_messages(path)
+    assert sum(1 for _ in st) == 0  # not JSON: all skipped
+    assert st.files[0].complete and st.files[0].skipped == len(msgs)
+
+
+def _records(n: int, topic: str = "/test/tick") -> list[Record]:
+    return [tick(i, topic=topic) for i in range(n)]
+
+
+def _json_writer(stream: IO[bytes], **kw: Any) -> Any:
+    from gateway.mcapio import McapWriter
+
+    w = McapWriter(stream, **kw)
+    w.on_new_topic = lambda topic, schema: w.register_channel(
+        topic, "json", w.register_schema(schema, "jsonschema", b"{}"), {})
+    w.start(library="ship-sensor-gateway/test")
+    return w
+
+
+def test_add_records_writes_what_a_reader_decodes_and_salvage_works(tmp_path: Path) -> None:
+    path = tmp_path / "r.mcap"
+    records = [
+        *_records(3000),
+        Record("/raw/gps", "gateway.Raw", T0, T0, {"data": b"$GPHDT,1.0,T*00\r\n"}),
+        Record("/raw/n2k", "gateway.RawCan", T0, T0, {"id": 5, "data": bytes(range(8))}),
+    ]
+    with path.open("wb") as f:
+        w = _json_writer(f, chunk_size=4000)
+        assert w.add_records(records[:1000]) == 1000
+        assert w.add_records(records, 1000) == len(records)
+        w.finish()
+    got = list(iter_messages(path))
+    assert [(m.topic, m.log_time_ns, m.publish_time_ns) for m in got] == sorted(
+        [(r.topic, r.log_time_ns, r.publish_time_ns) for r in records],
+        key=lambda x: x[1])  # merged in log-time order (ties keep write order)
+    ticks = [m for m in got if m.topic == "/test/tick"]
+    assert [m.message["n"] for m in ticks] == list(range(3000))
+    assert [m.sequence for m in ticks] == list(range(1, 3001))
+    raw = {m.topic: m for m in got if m.topic.startswith("/raw/")}
+    assert raw["/raw/gps"].raw_bytes() == b"$GPHDT,1.0,T*00\r\n"
+    assert raw["/raw/n2k"].message["id"] == 5 and raw["/raw/n2k"].raw_bytes() == bytes(range(8))
+    data = path.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: len(data) // 2])
+    salvaged, st = read_numbers(cut)
+    assert 0 < len(salvaged) < 3000 and salvaged == list(range(len(salvaged)))
+    assert st.truncated
+
+
+def test_add_records_leaves_out_bad_records_and_keeps_the_chunk_sound() -> None:
+    out = io.BytesIO()
+    bad: list[tuple[Record, Exception]] = []
+    w = _json_writer(out, on_bad_record=lambda r, e: bad.append((r, e)))
+    records = [
+        tick(0),
+        Record("/x", "gateway.Event", 1.5, 2, {"kind": "float time"}),  # type: ignore[arg-type]
+        Record("/x", "gateway.Event", -1, 2, {"kind": "negative time"}),
+        Record("/x", "gateway.Event", T0, 1 << 64, {"kind": "publish time past 64 bits"}),
+        Record("/x", "gateway.Event", T0, T0, {"kind": object()}),
+        tick(1),
+    ]
+    assert w.add_records(records) == len(records)
+    w.finish()
+    assert w.messages == 2 and w.bad_records == 4 and len(bad) == 4
+    assert all(isinstance(e, TypeError | ValueError) for _, e in bad)
+    with io.BytesIO(out.getvalue()) as f:
+        reader = make_reader(f, validate_crcs=True)
+        msgs = [(c.topic, m.sequence) for _, c, m in reader.iter_messages()]
+    # the channel of /x was registered, but no message of it went in, nor a sequence number
+    assert msgs == [("/test/tick", 1), ("/test/tick", 2)]
+
+
+def test_add_records_stops_at_the_chunk_size_without_auto_chunk() -> None:
+    w = _json_writer(io.BytesIO(), chunk_size=1000, auto_chunk=False)
+    records = _records(100)
+    i = w.add_records(records)
+    assert 0 < i < 100 and w.buffered > 1000 and w.position == i
+    w.flush()
+    assert w.buffered == 0
+    assert w.add_records(records, i) > i
+
+
+def test_add_records_exception_leaves_position_at_the_record_that_raised() -> None:
+    w = _json_writer(io.BytesIO())
+
+    def refuse(topic: str, schema: str) -> None:
+        raise RuntimeError(f"no channel for {topic}")
+
+    w.add_records(_records(3))
+    w.on_new_topic = refuse
+    with pytest.raises(RuntimeError):
+        w.add_records([*_records(2), tick(9, topic="/other"), tick(10)])
+    assert w.position == 2 and w.messages == 5
+    w.finish()
+
+
+def test_encode_message_is_json_the_standard_library_reads_the_same() -> None:
+    import json
+    import math
+    from types import MappingProxyType
+
+    import numpy as np
+
+    from gateway.mcapio import encode_message
+
+    class F(float):
+        pass
+
+    cases: list[dict[str, Any]] = [
+        {"heading_deg": 123.45, "rot_deg_s": -0.5, "source": "HEHDT", "magnetic": False},
+        {"a": 1e16, "b": 1e-5, "c": 5e-324, "d": -0.0, "e": 2**63 - 1, "f": None},
+        {"big": 2**70, "neg": -(2**70)},  # past orjson's 64 bits: the standard library
+        {"text": "é\u2028 \"quoted\" \\ \n"},
+        {"nested": {"list": [1, 2.5, "x", [True, None]], "tuple": (1, 2)}},
+        {"np": np.float32(0.1), "i": np.int64(3), "arr": np.array([1.0, 2.0])},
+        {"sub": F(1.5), "m": MappingProxyType({"x": 1}), "s": {3, 1, 2}},
+    ]
+    for c in cases:
+        out = encode_message(c)
+        std = json.loads(json.dumps(c, default=lambda o: o.tolist() if hasattr(o, "tolist")
+                                    else sorted(o) if isinstance(o, set) else dict(o)))
+        assert json.loads(out) == std, c
+    assert encode_message({1: "int key"}) == b'{"1":"int key"}'
+    assert encode_message({"x": math.nan, "y": [math.inf, -math.inf],
+                           "a": np.array([1.0, math.nan])}) == (
+        b'{"x":null,"y":[null,null],"a":[1.0,null]}')
+    assert encode_message({"b": b"\x00\xff", "n": {"b": bytearray(b"ab")}}) == (
+        b'{"b":"AP8=","n":{"b":"YWI="}}')
+    assert json.loads(encode_message({"s": "\ud800"})) == {"s": "\ud800"}  # lone surrogate
+    for bad in (object(), dataclasses_instance(), __import__("datetime").datetime(2026, 1, 1)):
+        with pytest.raises(TypeError):
+            encode_message({"o": bad})
+
+
+def dataclasses_instance() -> object:
+    import dataclasses
+
+    @dataclasses.dataclass
+    class D:
+        x: int = 1
+
+    return D()
+
+
+def test_deterministic_writer_writes_what_mcaps_writer_would(tmp_path: Path) -> None:
+    """Replay's writer: the layout of mcap's Writer (chunks past 1 MiB, channels registered on
+    their first message with the declared metadata), byte for byte, and the same file twice."""
+    import json
+
+    from mcap.writer import CompressionType, Writer
+
+    from gateway import __version__
+    from gateway.mcapio import encode_message
+    from gateway.replay import DeterministicWriter
+    from gateway.schemas import SCHEMAS
+
+    rnd = random.Random(3)
+    records = []
+    for i in range(40_000):  # about 3 MiB of messages: several chunks
+        t = T0 + i * 10_000_000
+        if i % 3 == 0:
+            records.append(Record("/gyro/heading", "gateway.Heading", t, t - 20_000_000,
+                                  {"heading_deg": rnd.uniform(0, 360), "source": "HEHDT"}))
+        else:
+            records.append(Record("/mru/motion", "gateway.Motion", t, t,
+                                  {"heave_m": rnd.gauss(0, 1), "roll_deg": rnd.gauss(0, 5),
+                                   "valid": True, "source": "PASHR"}))
+    meta = {"gateway.config": {"toml": "x = 1", "path": "g.toml", "version": "1"}}
+    outs = []
+    for k in range(2):
+        out = tmp_path / f"d{k}.mcap"
+        dw = DeterministicWriter(out, meta)
+        dw.declare("/gyro/heading", "gateway.Heading", {"sensor": "gyro"})
+        for j in range(0, len(records), 7):
+            dw.write(records[j:j + 7])
+        dw.write(r for r in [])  # an iterable, not a sequence
+        dw.close()
+        assert dw.messages == len(records)
+        outs.append(out.read_bytes())
+    assert outs[0] == outs[1]
+
+    theirs = io.BytesIO()
+    w = Writer(theirs, chunk_size=1024 * 1024, compression=CompressionType.ZSTD)
+    w.start(library=f"ship-sensor-gateway/{__version__}")
+    w.add_metadata("gateway.config", meta["gateway.config"])
+    channels: dict[str, list[int]] = {}
+    schemas: dict[str, int] = {}
+    declared = {"/gyro/heading": {"sensor": "gyro"}}
+    for r in records:
+        ch = channels.get(r.topic)
+        if ch is None:
+            if r.schema not in schemas:
+                schemas[r.schema] = w.register_schema(r.schema, "jsonschema", json.dumps(
+                    SCHEMAS[r.schema], separators=(",", ":")).encode())
+            ch = channels[r.topic] = [w.register_channel(
+                r.topic, "json", schemas[r.schema], declared.get(r.topic, {})), 0]
+        ch[1] += 1
+        w.add_message(ch[0], r.log_time_ns, encode_message(r.message), r.publish_time_ns, ch[1])
+    w.finish()
+    assert outs[0] == theirs.getvalue()
+    with (tmp_path / "d0.mcap").open("rb") as f:
+        assert len(make_reader(f).get_summary().chunk_indexes) >= 3  # type: ignore[union-attr]
+
+
+def test_deterministic_writer_refuses_a_record_it_cannot_write(tmp_path: Path) -> None:
+    from gateway.replay import DeterministicWriter
+
+    dw = DeterministicWriter(tmp_path / "x.mcap")
+    with pytest.raises(TypeError):
+        dw.write([Record("/x", "gateway.Event", T0, T0, {"o": object()})])
+    with pytest.raises(ValueError, match="time"):
+        dw.write([Record("/x", "gateway.Event", -5, T0, {"kind": "x"})])
+    dw.close()

@@ -628,3 +628,55 @@ def test_bad_records_are_dropped_and_counted_not_fatal(tmp_path: Path) -> None:
     assert len(files) == 2
     assert rec.stats.queue_depth == 0
     assert numbers(files) == [0, 1, 2]
+
+
+# ------------------------------------------------------------------------ chunks and counters
+
+
+def test_chunks_close_at_the_chunk_size_and_the_mcap_reader_checks_them(tmp_path: Path) -> None:
+    rec = Recorder(tmp_path, chunk_size=3000, utc_now_ns=FakeClock())
+    rec.start()
+    rec.declare("/raw/gps", "gateway.Raw", {"driver": "nmea0183"})
+    raw = [Record("/raw/gps", "gateway.Raw", T0 + i, T0 + i, {"data": b"$GPHDT,%d.0,T*00\r\n" % i})
+           for i in range(500)]
+    for i in range(0, 500, 50):
+        rec.submit([x for j in range(i, i + 50) for x in (raw[j], tick(j))])
+    rec.close()
+    [path] = rec.stats.files_written
+    with path.open("rb") as f:
+        reader = make_reader(f, validate_crcs=True)
+        summary = reader.get_summary()
+        assert summary is not None and summary.statistics is not None
+        assert summary.statistics.message_count == 1000
+        assert len(summary.chunk_indexes) > 10
+        # a chunk is closed by the first message that takes it to chunk_size
+        assert all(c.uncompressed_size < 3000 + 200 for c in summary.chunk_indexes)
+        got = [(c.topic, m.sequence) for _, c, m in reader.iter_messages(log_time_order=False)]
+    assert got == [x for j in range(500) for x in (("/raw/gps", j + 1), ("/test/tick", j + 1))]
+    msgs = list(iter_messages(path))
+    assert [m.raw_bytes() for m in msgs if m.topic == "/raw/gps"] == [
+        r.message["data"] for r in raw]
+
+
+def test_disk_full_at_a_chunk_flush_inside_a_batch_loses_only_what_it_says(tmp_path: Path) -> None:
+    _FullDisk.full = False
+    rec = _FlakyRecorder(tmp_path, chunk_size=2000, flush_s=5.0, retry_s=0.05)
+    rec.start()
+    try:
+        rec.submit([tick(i) for i in range(100)])
+        wait_until(lambda: rec.stats.messages_written == 100)
+        _FullDisk.full = True
+        rec.submit([tick(i) for i in range(100, 400)])  # flushes at chunk_size fail half-way
+        wait_until(lambda: rec.stats.write_errors >= 1)
+        _FullDisk.full = False
+        wait_until(lambda: rec.stats.recording)
+    finally:
+        _FullDisk.full = False
+        rec.close()
+    st = rec.stats
+    assert st.queue_depth == 0
+    assert st.messages_written + st.dropped == 400
+    got = numbers(st.files_written)
+    assert len(got) == st.messages_written
+    # what reached the disk before it filled: a prefix (the chunks flushed at chunk_size)
+    assert got == list(range(len(got))) and len(got) >= 60
