@@ -8,6 +8,7 @@ the README lists the keys this module adds (``[record]`` rotation, ``[status]``)
 
 from __future__ import annotations
 
+import ipaddress
 import math
 import os
 import re
@@ -172,10 +173,15 @@ def _sensor(c: Checker, raw_any: object, i: int, base: Path) -> SensorConfig:
                                           "must be between 11 and 4096 bytes")
         assert port is not None
         if "://" not in port and not os.path.isabs(port):
-            port = str((base / port).resolve())
+            # normpath, not resolve(): a port is usually a stable symlink (/dev/serial/by-id/...,
+            # a udev name); resolving it here would pin the gateway to the tty it pointed at
+            # when the config was read, and a replugged device (a new ttyUSBn behind the same
+            # link) would never be found again.
+            port = os.path.normpath(base / port)
     elif transport == "can":
         for k in ("interface", "channel"):
             options[k] = c.get(raw, where, k, str)
+        _check_can_interface(c, join(where, "interface"), str(options["interface"]))
         options["bitrate"] = c.get(raw, where, "bitrate", int, 250000, _positive)
         if "source" in raw:
             src = raw["source"]
@@ -187,6 +193,14 @@ def _sensor(c: Checker, raw_any: object, i: int, base: Path) -> SensorConfig:
             options["source"] = list(srcs)
     else:
         options["url"] = c.get(raw, where, "url", str)
+        # Checked here, not only when the daemon builds the transport: `gateway check-config`
+        # must reject what `gateway run` would reject.
+        from gateway.transports.udp import parse_mavlink_url
+
+        try:
+            parse_mavlink_url(str(options["url"]))
+        except ValueError as e:  # keyed as the daemon has always keyed it
+            raise c.fail(f"sensors ({name}).url", str(e)) from None
         if "baudrate" in raw:
             baud = c.get(raw, where, "baudrate", int, 57600)
         options["system_id"] = c.get(raw, where, "system_id", int, None)
@@ -196,6 +210,38 @@ def _sensor(c: Checker, raw_any: object, i: int, base: Path) -> SensorConfig:
         lever_arm=(float(lever[0]), float(lever[1]), float(lever[2])), latency_s=latency,
         expected_interval_s=expected, options=options, table=dict(raw),
     )
+
+
+def _check_can_interface(c: Checker, key: str, interface: str) -> None:
+    """A python-can interface name that python-can does not know is a typo: without this check
+    the daemon would retry opening it for ever instead of exiting 2."""
+    try:
+        from can.interfaces import VALID_INTERFACES
+    except ImportError:  # python-can missing: the transport says so when it starts
+        return
+    if interface not in VALID_INTERFACES:
+        raise c.fail(key, f"unknown python-can interface '{interface}'; known: "
+                          f"{', '.join(sorted(VALID_INTERFACES))}")
+
+
+def _check_rao(c: Checker, key: str, p: Path, for_estimator: bool) -> None:
+    """Parse the RAO file now, and with ``for_estimator`` (``sync.motion`` set) build the
+    motion-RAO estimator on it: a bad file, or a table that parses but cannot serve the estimator
+    (frequencies that do not reach into its band), must fail `gateway check-config` too, and
+    `gateway run` with exit 2 naming the key, not with a traceback from the estimator."""
+    from gateway.rao import load_rao  # numpy/scipy: only when a config names an RAO file
+
+    try:
+        table = load_rao(p)
+    except ConfigError as e:
+        raise c.fail(key, f"bad RAO file: {e}") from None
+    if for_estimator:
+        from gateway.estimators.motion_rao import MotionRaoEstimator
+
+        try:
+            MotionRaoEstimator(table)  # a few ms
+        except ValueError as e:
+            raise c.fail(key, f"{p}: cannot serve the motion-RAO estimator: {e}") from None
 
 
 def _readable_file(c: Checker, key: str, p: Path) -> Path:
@@ -290,6 +336,9 @@ def parse_config(text: str, path: str = "<string>", base: Path | None = None) ->
         delay_min_speed_m_s=c.get(sy, "sync", "delay_min_speed", float, 1.5, _non_negative),
     )
 
+    if rao is not None:
+        _check_rao(c, "vessel.rao", rao, for_estimator=sync.motion is not None)
+
     r = c.table(raw.get("record", {}), "record")
     c.unknown(r, "record", {"dir", "enabled", "prefix", "rotate_size_mb", "rotate_minutes",
                             "flush_interval", "queue_size", "max_total_gb", "min_free_gb"})
@@ -363,6 +412,19 @@ def _output(c: Checker, raw_any: object, i: int) -> OutputConfig:
     assert isinstance(port, int)
     if not 0 <= port <= 65535:
         raise c.fail(f"{where}.port", "must be a port number 0..65535")
+    # Values the socket calls would refuse only once the daemon sets the output up: checked here
+    # so that `gateway check-config` rejects them too.
+    ttl = opts.get("ttl")
+    if isinstance(ttl, int) and not 0 <= ttl <= 255:
+        raise c.fail(f"{where}.ttl", "must be a multicast TTL 0..255")
+    iface = opts.get("interface")
+    if isinstance(iface, str):
+        try:
+            ipaddress.IPv4Address(iface)
+        except ValueError:
+            raise c.fail(f"{where}.interface",
+                         "must be the IPv4 address of the sending interface, e.g. "
+                         "\"192.168.1.10\"") from None
     topics = opts.get("topics")
     if topics is not None and not all(isinstance(t, str) and t.startswith("/") for t in
                                       topics):  # type: ignore[attr-defined]

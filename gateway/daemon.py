@@ -314,13 +314,28 @@ class Gateway:
 
     async def run(self, stop: asyncio.Event, on_ready: Callable[[], None] | None = None) -> None:
         """Read, record and publish until ``stop`` is set; then close the recording cleanly."""
+        # The outputs first: one that cannot start (a bind address that is not this host's, a
+        # port in use) is a config error (exit 2) naming its table, like one that cannot be set
+        # up in __init__, and nothing else has been opened yet (no recording file, no device).
+        # Before, the OSError escaped after the recorder had opened its file: a traceback and
+        # exit 1.
+        try:
+            for i, out in enumerate(self.outputs):
+                try:
+                    await out.start()
+                except OSError as e:
+                    raise ConfigError(self.cfg.path, f"outputs[{i}]",
+                                      f"cannot start {self.cfg.outputs[i].kind}: {e}") from None
+            if self.recorder is not None:
+                self.recorder.start()  # raises RecorderError before any device is opened
+        except BaseException:
+            for out in self.outputs:  # close() is safe on an output that never started
+                await out.close()
+            raise
         if self.recorder is not None:
-            self.recorder.start()  # raises RecorderError before any device is opened
             t = self.clock.now_utc_ns()
             self.records.publish([Record("/gateway/events", "gateway.Event", t, t, {
                 "kind": "started", "detail": f"gateway {__version__}, config {self.cfg.path}"})])
-        for out in self.outputs:
-            await out.start()
         tasks = [asyncio.create_task(tr.run(stop), name=f"transport-{tr.name}")
                  for tr in self.transports]
         tasks.append(asyncio.create_task(self._status_loop(stop), name="status"))
