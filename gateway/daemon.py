@@ -38,6 +38,17 @@ from gateway.transports import open_stream
 from gateway.transports.base import StreamTransport
 from gateway.transports.udp import DEFAULT_SERIAL_BAUD, UdpTransport, parse_mavlink_url
 
+
+def _boot_id() -> str:
+    try:
+        return Path("/proc/sys/kernel/random/boot_id").read_text().strip()
+    except OSError:
+        return ""
+
+
+#: This boot's id: monotonic stamps compare only within one boot.
+BOOT_ID = _boot_id()
+
 log = logging.getLogger("gateway")
 
 
@@ -160,7 +171,10 @@ class Gateway:
         msg: dict[str, object] = {
             "sensors": sensors,
             "bus": {"records": self.records.stats(), "samples": self.samples.stats()},
-            "clock": {"offset_ns": self.clock.offset_ns, "steps": self.clock.steps},
+            # mono_ns and boot_id give the statuses their write order whatever the wall clock
+            # did (gateway inspect shows the last one written, not the last in UTC)
+            "clock": {"offset_ns": self.clock.offset_ns, "steps": self.clock.steps,
+                      "mono_ns": now, "boot_id": BOOT_ID},
         }
         if self.recorder is not None:
             st = self.recorder.stats

@@ -286,6 +286,20 @@ class _TopicAcc:
         )
 
 
+def _status_order(msg: Mapping[str, object], log_time_ns: int,
+                  boots: dict[str, int]) -> tuple[int, int]:
+    """Write order of a status message: (boot, monotonic stamp) when it carries them, so that
+    after the wall clock stepped back the last status *written* still wins; boots are ordered
+    by the log time at which each was first seen. Older recordings: the log time."""
+    clock = msg.get("clock")
+    if isinstance(clock, Mapping):
+        mono, boot = clock.get("mono_ns"), clock.get("boot_id")
+        if isinstance(mono, int) and isinstance(boot, str) and boot:
+            rank = boots.setdefault(boot, log_time_ns)
+            return (rank, mono)
+    return (log_time_ns, 0)
+
+
 def inspect_files(paths: PathLike | Iterable[PathLike]) -> InspectReport:
     """Read recordings once and summarise them; truncated files are salvaged, not refused.
 
@@ -307,6 +321,8 @@ def inspect_files(paths: PathLike | Iterable[PathLike]) -> InspectReport:
     topics: dict[str, _TopicAcc] = {}
     status: Mapping[str, object] | None = None
     status_t: int | None = None
+    status_key: tuple[int, int] | None = None
+    boots: dict[str, int] = {}
     events: dict[str, int] = {}
     derived: dict[str, DerivedSummary] = {}
     first: int | None = None
@@ -326,7 +342,9 @@ def inspect_files(paths: PathLike | Iterable[PathLike]) -> InspectReport:
             else:
                 acc.add(t)
             if m.topic == STATUS_TOPIC:
-                status, status_t = m.message, t
+                key = _status_order(m.message, t, boots)
+                if status_key is None or key >= status_key:
+                    status, status_t, status_key = m.message, t, key
             elif m.topic == EVENTS_TOPIC:
                 kind = str(m.message.get("kind", "?"))
                 events[kind] = events.get(kind, 0) + 1

@@ -143,13 +143,15 @@ def _iso(utc_ns: int) -> str:
 class _File:
     """One open recording: the MCAP writer, its stream and its per-file registrations."""
 
-    __slots__ = ("flushed", "on_disk", "path", "schemas", "start_utc_ns", "stream", "writer")
+    __slots__ = ("flushed", "on_disk", "path", "schemas", "start_mono_ns", "start_utc_ns",
+                 "stream", "writer")
 
     def __init__(self, path: Path, stream: IO[bytes], start_utc_ns: int, chunk_size: int,
                  recorder: Recorder) -> None:
         self.path = path
         self.stream = stream
         self.start_utc_ns = start_utc_ns
+        self.start_mono_ns = recorder._mono_now_ns()
         # Chunks are finalised by us (auto_chunk off): at chunk_size, add_records stops and
         # _write_batch flushes, so that the flush policy is in one place. zstd, summary and
         # indexes on finish().
@@ -200,7 +202,10 @@ class Recorder:
         ``{name: {key: value}}`` written as MCAP Metadata records at the start of every file
         (e.g. ``{"gateway.config": {"toml": ..., "path": ..., "version": ...}}``).
     utc_now_ns : callable
-        The UTC clock, for file names and file age (tests pass a fake).
+        The UTC clock, for file names (tests pass a fake).
+    mono_now_ns : callable
+        The monotonic clock, for a file's age (``rotate_s``): a step of the wall clock must not
+        cut a file at once nor hold it open for hours (tests pass a fake).
     chunk_size : int
         Uncompressed bytes per chunk before it is finalised regardless of ``flush_s``.
     retry_s : float
@@ -223,6 +228,7 @@ class Recorder:
         queue_size: int = 20000,
         file_metadata: Mapping[str, Mapping[str, str]] | None = None,
         utc_now_ns: Callable[[], int] = time.time_ns,
+        mono_now_ns: Callable[[], int] = time.monotonic_ns,
         chunk_size: int = _MIB,
         retry_s: float = 5.0,
     ) -> None:
@@ -242,6 +248,7 @@ class Recorder:
         self.chunk_size = chunk_size
         self.retry_s = retry_s
         self._utc_now_ns = utc_now_ns
+        self._mono_now_ns = mono_now_ns
 
         # deque.append/popleft are atomic: rotate() needs no lock (it may run in a signal handler);
         # the lock only guards the depth/drop counters that submit() checks against queue_size.
@@ -527,7 +534,7 @@ class Recorder:
         # header and metadata alone, that would start a new file on every timer tick.
         if self.rotate_bytes is not None and f.messages and f.size() >= self.rotate_bytes:
             return True
-        return self.rotate_s is not None and self._utc_now_ns() - f.start_utc_ns >= (
+        return self.rotate_s is not None and self._mono_now_ns() - f.start_mono_ns >= (
             self.rotate_s * 1e9
         )
 

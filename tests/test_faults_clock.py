@@ -16,9 +16,9 @@ the injected amount, from the first status tick after it on; each step is one ``
 event with its ``delta_s``; nothing is lost or doubled; `gateway inspect` and `gateway replay`
 work on the result.
 
-Two things that do not hold yet are marked ``xfail(strict=True)`` with the reason: rotation by
-age is measured on UTC (``gateway/recorder.py``), and `gateway inspect` shows the counters of
-the status last in log-time order, not the last written (``gateway/inspect.py``).
+Rotation by age is measured on the monotonic clock (a step neither cuts a file nor holds it
+open), and `gateway inspect` shows the counters of the status last written (its monotonic
+stamp and boot id order the statuses), not the one last in UTC.
 """
 
 from __future__ import annotations
@@ -260,28 +260,15 @@ def test_clock_stepped_forwards_and_backwards(stepped: SteppedRun) -> None:
     assert validate_schemas([files[0], out]) > 100
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "gateway/inspect.py inspect_files keeps the /gateway/status that comes last in log-time "
-    "order (iter_messages' merge); after a backward clock step that is the last status before "
-    "the step, so the sensor table shows stale counters (here 2/3 of the frames). It should "
-    "keep the last one written (the final counters)."))
 def test_inspect_shows_the_final_counters_after_a_backward_step(stepped: SteppedRun) -> None:
     _out, table = inspect_sensors(sorted((stepped.dir / "rec").glob("*.mcap")))
     assert table["gyro"]["frames"] == str(len(stepped.talker.sent))
     assert table["gps"]["frames"] == str(len(stepped.talker.sent_gps))
 
 
-ROTATION_BUG = (
-    "gateway/recorder.py Recorder._due_rotation measures a file's age on the UTC clock "
-    "(self._utc_now_ns() - f.start_utc_ns): after the wall clock steps back, "
-    "record.rotate_minutes starts no new file until UTC has caught up (here 2 h later), and a "
-    "step forwards cuts the file at once. The age should be measured on the monotonic clock.")
-
-
 @pytest.mark.parametrize("step", [
     pytest.param([], id="no-step"),
-    pytest.param([(0.5, "-7200")], id="back-2h",
-                 marks=pytest.mark.xfail(strict=True, reason=ROTATION_BUG)),
+    pytest.param([(0.5, "-7200")], id="back-2h"),
 ])
 def test_rotation_by_time_survives_a_backward_step(
         tmp_path: Path, faketime: tuple[dict[str, str], Path], step: list[tuple[float, str]]

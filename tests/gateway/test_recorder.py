@@ -301,7 +301,8 @@ def test_rotation_by_size_gives_unique_names_and_loses_nothing(tmp_path: Path) -
 
 def test_rotation_by_time_names_each_file_by_its_start(tmp_path: Path) -> None:
     clock = FakeClock()
-    rec = Recorder(tmp_path, rotate_s=10.0, rotate_bytes=None, utc_now_ns=clock, flush_s=0.05)
+    rec = Recorder(tmp_path, rotate_s=10.0, rotate_bytes=None, utc_now_ns=clock,
+                   mono_now_ns=clock, flush_s=0.05)
     rec.start()
     for k in range(3):
         if k:
