@@ -32,12 +32,14 @@ Recorder` writes a title-only schema for them, the offline writer writes these.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from gateway.samples import Record
-from gateway.sim.devices import SimModel
+
+if TYPE_CHECKING:  # annotations only: the daemon imports these schemas, not the simulator
+    from gateway.sim.devices import SimModel
 
 __all__ = ["TRUTH_DRAFT", "TRUTH_SCHEMAS", "TRUTH_TOPICS", "TruthSource", "truth_metadata"]
 
