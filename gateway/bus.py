@@ -49,6 +49,12 @@ class AsyncQueue(Generic[T]):
         self._items.clear()
         return out
 
+    def take_all(self) -> list[T]:
+        """Everything queued now (possibly nothing), without waiting."""
+        out = list(self._items)
+        self._items.clear()
+        return out
+
     def __len__(self) -> int:
         return len(self._items)
 

@@ -279,6 +279,12 @@ class Gateway:
                               type(p).__name__, len(batch))
         return out
 
+    #: How often queued samples go to the processors. Handing each read's samples over at once
+    #: (some 50 hops a second at the demo's load, each a thread wake-up both ways) cost the event
+    #: loop more than the processing itself; the processors' output does not depend on how the
+    #: samples are batched, and 0.1 s is far below any estimator's update interval.
+    PROCESS_INTERVAL_S = 0.1
+
     async def _processing_loop(self, stop: asyncio.Event) -> None:
         # One worker thread, so batches are processed in order; the loop only hands them over.
         assert self._proc_queue is not None
@@ -286,16 +292,13 @@ class Gateway:
         loop = asyncio.get_running_loop()
         with concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="processors") as ex:
             while not stop.is_set():
-                getting = asyncio.ensure_future(q.get_batch())
-                stopping = asyncio.ensure_future(stop.wait())
-                await asyncio.wait({getting, stopping}, return_when=asyncio.FIRST_COMPLETED)
-                stopping.cancel()
-                if not getting.done():
-                    getting.cancel()
-                    break
-                recs = await loop.run_in_executor(ex, self._process, getting.result())
-                if recs:
-                    self.records.publish(recs)
+                with contextlib.suppress(TimeoutError):
+                    await asyncio.wait_for(stop.wait(), timeout=self.PROCESS_INTERVAL_S)
+                batch = q.take_all()  # on stop too: what arrived last is processed
+                if batch:
+                    recs = await loop.run_in_executor(ex, self._process, batch)
+                    if recs:
+                        self.records.publish(recs)
 
     async def _watchdog_loop(self, stop: asyncio.Event, interval_s: float) -> None:
         # From the event loop itself: if the loop stalls, the pings stop and systemd restarts us.
