@@ -79,7 +79,7 @@ __all__ = [
     "rigid_body_velocity",
     "rigid_body_velocity_scalar",
     "rotation_offset_levelled",
-    "vertical_offset_scalar",
+    "rotation_offset_levelled_scalar",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -182,33 +182,11 @@ def rigid_body_velocity(
     return ua - lx, va - ly
 
 
-def rigid_body_velocity_scalar(
-    vn: float, ve: float, heading_deg: float, rot_deg_s: float, roll_deg: float,
-    pitch_deg: float, roll_rate_deg_s: float, pitch_rate_deg_s: float,
-    lever_arm: tuple[float, float, float],
-) -> tuple[float, float]:
-    """:func:`rigid_body_velocity` for one epoch, in plain floats (the streaming path)."""
-    x, y, z = lever_arm
-    d = math.pi / 180.0
-    h, ph, th = heading_deg * d, roll_deg * d, pitch_deg * d
-    dph, dth, dps = roll_rate_deg_s * d, pitch_rate_deg_s * d, rot_deg_s * d
-    ch, sh = math.cos(h), math.sin(h)
-    cf, sf, ct, st = math.cos(ph), math.sin(ph), math.cos(th), math.sin(th)
-    p = dph - dps * st
-    q = dth * cf + dps * sf * ct
-    r = -dth * sf + dps * cf * ct
-    wx, wy, wz = q * z - r * y, r * x - p * z, p * y - q * x
-    lx = ct * wx + st * sf * wy + st * cf * wz
-    ly = cf * wy - sf * wz
-    return vn * ch + ve * sh - lx, -vn * sh + ve * ch - ly
-
-
-def vertical_offset_scalar(
+def rotation_offset_levelled_scalar(
     roll_deg: float, pitch_deg: float, roll_rate_deg_s: float, pitch_rate_deg_s: float,
     rot_deg_s: float, lever_arm: tuple[float, float, float],
-) -> float:
-    """The down component of :func:`rotation_offset_levelled` for one epoch: how much faster the
-    antenna moves down than the reference point because the hull rotates, m/s."""
+) -> tuple[float, float, float]:
+    """:func:`rotation_offset_levelled` for one epoch, in plain floats (the streaming path)."""
     x, y, z = lever_arm
     d = math.pi / 180.0
     ph, th = roll_deg * d, pitch_deg * d
@@ -218,7 +196,21 @@ def vertical_offset_scalar(
     q = dth * cf + dps * sf * ct
     r = -dth * sf + dps * cf * ct
     wx, wy, wz = q * z - r * y, r * x - p * z, p * y - q * x
-    return -st * wx + ct * sf * wy + ct * cf * wz
+    return (ct * wx + st * sf * wy + st * cf * wz, cf * wy - sf * wz,
+            -st * wx + ct * sf * wy + ct * cf * wz)
+
+
+def rigid_body_velocity_scalar(
+    vn: float, ve: float, heading_deg: float, rot_deg_s: float, roll_deg: float,
+    pitch_deg: float, roll_rate_deg_s: float, pitch_rate_deg_s: float,
+    lever_arm: tuple[float, float, float],
+) -> tuple[float, float]:
+    """:func:`rigid_body_velocity` for one epoch, in plain floats."""
+    h = heading_deg * (math.pi / 180.0)
+    ch, sh = math.cos(h), math.sin(h)
+    lx, ly, _ = rotation_offset_levelled_scalar(roll_deg, pitch_deg, roll_rate_deg_s,
+                                                pitch_rate_deg_s, rot_deg_s, lever_arm)
+    return vn * ch + ve * sh - lx, -vn * sh + ve * ch - ly
 
 
 def heave_to_reference(heave_m: ArrayLike, roll_deg: ArrayLike, pitch_deg: ArrayLike,

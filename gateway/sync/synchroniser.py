@@ -57,8 +57,7 @@ from gateway.sync.leverarm import (
     heave_to_reference_scalar,
     levelled_velocity,
     rigid_body_velocity,
-    rigid_body_velocity_scalar,
-    vertical_offset_scalar,
+    rotation_offset_levelled_scalar,
 )
 
 __all__ = [
@@ -497,20 +496,21 @@ class Synchroniser:
         full = all(math.isfinite(a) for a in (roll, pitch, droll, dpitch))
         if not full:
             self.stats["yaw_only"] += 1
-        u, v = rigid_body_velocity_scalar(
-            e.vn, e.ve, psi, rot, roll if full else 0.0, pitch if full else 0.0,
-            droll if full else 0.0, dpitch if full else 0.0, self.gps_lever)
+        # what the hull's rotation adds at the antenna (yaw only without attitude and rates)
+        lx, ly, lz = rotation_offset_levelled_scalar(
+            roll if full else 0.0, pitch if full else 0.0, droll if full else 0.0,
+            dpitch if full else 0.0, rot, self.gps_lever)
         h = math.radians(psi)
-        ua = e.vn * math.cos(h) + e.ve * math.sin(h)  # eq. 4's u, v: the antenna's, levelled
-        va = -e.vn * math.sin(h) + e.ve * math.cos(h)
+        ch, sh = math.cos(h), math.sin(h)
+        ua = e.vn * ch + e.ve * sh  # eq. 4's u, v: the antenna's, levelled
+        va = -e.vn * sh + e.ve * ch
+        u, v = ua - lx, va - ly
         su, sv = velocity_sigma_scalar(ua, va, self.gps_lever, p.sigmas, rot, rot_accel,
                                        self.delay_sigma_s, full)
         self.stats["epochs"] += 1
         w, wsrc = math.nan, ""
         if math.isfinite(e.vd):
-            w, wsrc = e.vd, "gps"
-            if full:
-                w -= vertical_offset_scalar(roll, pitch, droll, dpitch, rot, self.gps_lever)
+            w, wsrc = e.vd - lz, "gps"
         elif self.motion_sensor is not None and self._live(self._heave):
             # a slope centred on the epoch (no phase lag). The epoch does not wait for it: with
             # an MRU that sends no rates it already waits for the attitude after the epoch (and

@@ -210,14 +210,15 @@ def test_eq4_hand_computed_and_against_eq3() -> None:
 
 def test_vertical_offset_of_a_rolling_antenna() -> None:
     # 5 m to starboard, rolling starboard-down at 10 deg/s: it moves down at 5 * 0.1745 m/s
-    from gateway.sync.leverarm import rotation_offset_levelled, vertical_offset_scalar
+    from gateway.sync.leverarm import rotation_offset_levelled, rotation_offset_levelled_scalar
 
-    w = vertical_offset_scalar(0.0, 0.0, 10.0, 0.0, 0.0, (0.0, 5.0, 0.0))
+    w = rotation_offset_levelled_scalar(0.0, 0.0, 10.0, 0.0, 0.0, (0.0, 5.0, 0.0))[2]
     assert w == pytest.approx(5.0 * math.radians(10.0))
     # bow up at 2 deg/s, 20 m forward: the bow rises (negative down)
-    assert vertical_offset_scalar(0.0, 0.0, 0.0, 2.0, 0.0, (20.0, 0.0, 0.0)) == \
+    assert rotation_offset_levelled_scalar(0.0, 0.0, 0.0, 2.0, 0.0, (20.0, 0.0, 0.0))[2] == \
         pytest.approx(-20.0 * math.radians(2.0))
     # the scalar form agrees with the array form at an arbitrary attitude
     args = (3.0, -2.0, 1.5, -0.7, 2.5)
-    lz = rotation_offset_levelled((6.0, 1.5, -10.0), *args)[2]
-    assert vertical_offset_scalar(*args, (6.0, 1.5, -10.0)) == pytest.approx(float(lz), abs=1e-12)
+    lx, ly, lz = rotation_offset_levelled((6.0, 1.5, -10.0), *args)
+    got = rotation_offset_levelled_scalar(*args, (6.0, 1.5, -10.0))
+    assert got == pytest.approx((float(lx), float(ly), float(lz)), abs=1e-12)
