@@ -3,12 +3,12 @@
 The bus never blocks the publisher (the event loop that stamps frames): a subscriber whose queue is
 full loses the new batch, and its ``dropped`` counter (in items, not batches) reaches
 ``/gateway/status``. Subscribers are either a plain callable that takes a batch and returns whether
-it kept it (the recorder's own bounded queue) or an :class:`AsyncQueue` that a coroutine drains.
+it kept it (the recorder's own bounded queue) or an :class:`AsyncQueue` that a coroutine of the
+event loop empties now and then (:meth:`AsyncQueue.take_all`).
 """
 
 from __future__ import annotations
 
-import asyncio
 from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -24,12 +24,12 @@ class SubscriberStats:
 
 
 class AsyncQueue(Generic[T]):
-    """A bounded FIFO of items for one asyncio consumer; ``offer`` drops (and counts) when full."""
+    """A bounded FIFO of items for one consumer on the event loop (publisher and consumer share
+    the loop's thread: no locking); ``offer`` drops (and counts) when full."""
 
     def __init__(self, maxsize: int) -> None:
         self.maxsize = maxsize
         self._items: deque[T] = deque()
-        self._event = asyncio.Event()
         self.dropped = 0
 
     def offer(self, batch: Sequence[T]) -> bool:
@@ -37,17 +37,7 @@ class AsyncQueue(Generic[T]):
             self.dropped += len(batch)
             return False
         self._items.extend(batch)
-        self._event.set()
         return True
-
-    async def get_batch(self) -> list[T]:
-        """Wait for items and return all that are queued."""
-        while not self._items:
-            self._event.clear()
-            await self._event.wait()
-        out = list(self._items)
-        self._items.clear()
-        return out
 
     def take_all(self) -> list[T]:
         """Everything queued now (possibly nothing), without waiting."""

@@ -124,10 +124,15 @@ class StreamProtocol(asyncio.Protocol):
 
     async def wait_lost(self, stop: asyncio.Event) -> str:
         """Wait until the connection is lost (its reason) or ``stop`` is set ("stopped")."""
-        stopper = asyncio.ensure_future(stop.wait())
-        waiting: set[asyncio.Future[Any]] = {self.lost, stopper}
-        try:
-            await asyncio.wait(waiting, return_when=asyncio.FIRST_COMPLETED)
-        finally:
-            stopper.cancel()
-        return self.lost.result() if self.lost.done() else "stopped"
+        return await wait_lost(self.lost, stop)
+
+
+async def wait_lost(lost: asyncio.Future[str], stop: asyncio.Event) -> str:
+    """Wait until ``lost`` has a reason (returned) or ``stop`` is set ("stopped")."""
+    stopper = asyncio.ensure_future(stop.wait())
+    waiting: set[asyncio.Future[Any]] = {lost, stopper}
+    try:
+        await asyncio.wait(waiting, return_when=asyncio.FIRST_COMPLETED)
+    finally:
+        stopper.cancel()
+    return lost.result() if lost.done() else "stopped"

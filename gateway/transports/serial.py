@@ -17,12 +17,11 @@ from __future__ import annotations
 
 import asyncio
 import os
-from typing import Any
 
 import serial
 import serial_asyncio_fast
 
-from gateway.transports.base import StreamProtocol, StreamTransport
+from gateway.transports.base import StreamProtocol, StreamTransport, wait_lost
 
 _READ_SIZE = 65536
 
@@ -67,13 +66,9 @@ class SerialTransport(StreamTransport):
             return str(e)
         target = os.path.realpath(self.url)
         self._connected(target if target != self.url else "opened")
-        stopper = asyncio.ensure_future(stop.wait())
-        waiting: set[asyncio.Future[Any]] = {lost, stopper}
         try:
-            await asyncio.wait(waiting, return_when=asyncio.FIRST_COMPLETED)
-            return lost.result() if lost.done() else "stopped"
+            return await wait_lost(lost, stop)
         finally:
-            stopper.cancel()
             loop.remove_reader(fd)
             port.close()
 

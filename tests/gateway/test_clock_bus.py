@@ -60,8 +60,8 @@ def test_bus_fans_out_and_counts_drops() -> None:
         assert st["big"] == {"delivered": 8, "dropped": 0}
         # 2 + 2 fit, the third batch would make 6 > 5: dropped whole, counted in items
         assert st["small"] == {"delivered": 4, "dropped": 4}
-        assert await q_small.get_batch() == [0, 1, 2, 3]
-        assert await q_big.get_batch() == list(range(8))
+        assert q_small.take_all() == [0, 1, 2, 3]
+        assert q_big.take_all() == list(range(8))
         assert len(q_big) == 0
 
     asyncio.run(main())
