@@ -130,8 +130,8 @@ def read_recording(files: Iterable[Path], write_order: bool = False) -> Recordin
 
 
 def validate_schemas(files: Iterable[Path]) -> int:
-    """Every message validates against its channel's JSON schema (as in
-    ``tests/test_e2e_sim_replay.py``); returns how many were checked."""
+    """Every message validates against its channel's JSON schema; returns how many were
+    checked (also used by ``tests/test_e2e_sim_replay.py``)."""
     import jsonschema
 
     validators: dict[int, tuple[object, jsonschema.protocols.Validator]] = {}

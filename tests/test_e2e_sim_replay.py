@@ -15,6 +15,7 @@ import pytest
 from gateway.mcapio import iter_messages
 from gateway.sim.runner import SimRunner, gateway_config_text
 from gateway.sim.scenario import demo_scenario
+from tests.faults_common import validate_schemas
 
 pytestmark = pytest.mark.timeout(180)
 
@@ -56,16 +57,7 @@ def test_live_run_and_replay_agree(tmp_path: Path) -> None:
         assert r.returncode == 0, r.stderr
     assert a.read_bytes() == b.read_bytes()
     # every recorded message, live and replayed, validates against its channel's JSON schema
-    import jsonschema
-
-    validators: dict[int, jsonschema.protocols.Validator] = {}
-    n = 0
-    for m in iter_messages([*files, a]):
-        assert m.channel.schema is not None and m.channel.schema_encoding == "jsonschema", m.topic
-        v = validators.setdefault(id(m.channel), jsonschema.Draft202012Validator(m.channel.schema))
-        v.validate(m.message)
-        n += 1
-    assert n > 1000
+    assert validate_schemas([*files, a]) > 1000
     rep = _derived(a)
     for topic, msgs in live.items():
         got = dict(rep[topic])
