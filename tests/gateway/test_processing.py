@@ -7,9 +7,11 @@ import random
 from collections.abc import Sequence
 from pathlib import Path
 
+import pytest
+
 from gateway.config import parse_config
 from gateway.mcapio import iter_messages, read_file_metadata
-from gateway.processing import SyncProcessor
+from gateway.processing import SyncProcessor, _HeldFeed
 from gateway.replay import Replayer
 from gateway.samples import Record, Sample
 from gateway.sim.offline import write_recording
@@ -26,7 +28,8 @@ class Collect:
         return []
 
 
-def test_batching_does_not_change_the_estimates(tmp_path: Path) -> None:
+def test_batching_does_not_change_the_estimates(tmp_path: Path,
+                                                monkeypatch: pytest.MonkeyPatch) -> None:
     sc = demo_scenario()
     sim = tmp_path / "sim.mcap"
     write_recording(sc, gateway_config_text(sc, DEFAULT_RUN_DIR, str(tmp_path)), sim, 700.0,
@@ -39,15 +42,17 @@ def test_batching_does_not_change_the_estimates(tmp_path: Path) -> None:
     samples = col.samples
     assert len(samples) > 20000
 
-    def run(batches: list[list[Sample]]) -> list[tuple[str, int, dict[str, object]]]:
+    def calls(batches: list[list[Sample]]) -> list[list[tuple[str, int, dict[str, object]]]]:
+        # what each call returned: an estimate must come out with the same sample
         p = SyncProcessor(cfg)
-        out: list[Record] = []
-        for b in batches:
-            out += p.process(b)
-        out += p.finish()
-        return [(r.topic, r.log_time_ns, dict(r.message)) for r in out]
+        out = [p.process(b) for b in batches] + [p.finish()]
+        return [[(r.topic, r.log_time_ns, dict(r.message)) for r in rs] for rs in out]
 
-    one = run([[s] for s in samples])
+    def run(batches: list[list[Sample]]) -> list[tuple[str, int, dict[str, object]]]:
+        return [r for rs in calls(batches) for r in rs]
+
+    per_sample = calls([[s] for s in samples])
+    one = [r for rs in per_sample for r in rs]
     rng = random.Random(7)
     batches, i = [], 0
     while i < len(samples):
@@ -57,6 +62,31 @@ def test_batching_does_not_change_the_estimates(tmp_path: Path) -> None:
     assert run(batches) == one
     topics = {t for t, _lt, _m in one}
     assert {"/waves/motion_rao", "/waves/gps_velocity", "/nav/body_velocity"} <= topics
+    # the estimators' inputs are held back until a publish boundary (processing._HeldFeed):
+    # handed over sample by sample instead, every call returns the same records (the same
+    # topics and times, so every estimate comes out with the same sample), with the same values
+    # but for the rounding of the estimators' array arithmetic on other batch sizes
+    monkeypatch.setattr(_HeldFeed, "MAX_HELD", 1)
+    unheld = calls([[s] for s in samples])
+    assert [[(t, lt) for t, lt, _m in rs] for rs in unheld] == \
+        [[(t, lt) for t, lt, _m in rs] for rs in per_sample]
+    for rs_u, rs_h in zip(unheld, per_sample, strict=True):
+        for (_t, _lt, mu), (_t2, _lt2, mh) in zip(rs_u, rs_h, strict=True):
+            fu, fh = _flat(mu), _flat(mh)
+            assert fu.keys() == fh.keys()
+            num = [k for k, v in fh.items() if isinstance(v, float)]
+            assert {k: fu[k] for k in fh if k not in num} == {k: fh[k] for k in fh if k not in num}
+            assert [fu[k] for k in num] == pytest.approx([fh[k] for k in num], rel=1e-9,
+                                                         abs=1e-12)
+
+
+def _flat(x: object, key: str = "") -> dict[str, object]:
+    """A message's leaves by path (nested dicts and lists), for a comparison with tolerance."""
+    if isinstance(x, dict):
+        return {k: v for kk, vv in x.items() for k, v in _flat(vv, f"{key}.{kk}").items()}
+    if isinstance(x, list):
+        return {k: v for i, vv in enumerate(x) for k, v in _flat(vv, f"{key}[{i}]").items()}
+    return {key: x}
 
 
 def test_vertical_velocity_from_the_mru_heave_rate(tmp_path: Path) -> None:
