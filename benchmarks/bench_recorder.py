@@ -57,9 +57,11 @@ class _TimedRecorder(Recorder):
         self.added: dict[int, float] = {}
         self.flushes: list[float] = []
 
-    def _write_batch(self, f: Any, batch: Sequence[Record]) -> None:
-        super()._write_batch(f, batch)
-        self.added[id(batch)] = time.perf_counter()
+    def _write_batch(self, f: Any, batch: Sequence[Record], start: int = 0) -> int:
+        end = super()._write_batch(f, batch, start)
+        if end >= len(batch):
+            self.added[id(batch)] = time.perf_counter()
+        return end
 
     def _flush(self, f: Any) -> None:
         super()._flush(f)

@@ -133,11 +133,12 @@ class _TimedRecorder(Recorder):
         self.offset_ns = offset_ns
         self.latencies_ns: list[int] = []
 
-    def _write_batch(self, f: Any, batch: Sequence[Record]) -> None:
-        super()._write_batch(f, batch)
+    def _write_batch(self, f: Any, batch: Sequence[Record], start: int = 0) -> int:
+        end = super()._write_batch(f, batch, start)
         now_utc = time.monotonic_ns() + self.offset_ns
-        self.latencies_ns.extend(now_utc - r.log_time_ns for r in batch
+        self.latencies_ns.extend(now_utc - r.log_time_ns for r in batch[start:end]
                                  if r.topic.startswith("/raw/"))
+        return end
 
 
 def live_latency(rate_hz: float, seconds: float) -> list[int]:

@@ -63,6 +63,7 @@ __all__ = [
     "FileStatus",
     "McapWriter",
     "MessageStream",
+    "SealedChunk",
     "encode_message",
     "iter_messages",
     "read_file_metadata",
@@ -861,6 +862,18 @@ class _Channel:
         self.index: list[int] = []
 
 
+@dataclass(frozen=True, slots=True)
+class SealedChunk:
+    """A chunk taken out of a :class:`McapWriter` (:meth:`McapWriter.seal_chunk`), not yet
+    compressed nor written: its records' bytes, time range and per-channel message indexes."""
+
+    body: bytes
+    start: int
+    end: int
+    channel_ids: list[int]
+    indexes: list[bytes]
+
+
 class McapWriter:
     """An MCAP writer: the bytes of ``mcap.writer.Writer(stream, chunk_size, ZSTD)``, faster.
 
@@ -933,6 +946,7 @@ class McapWriter:
         self._channels: list[_Channel] = []
         self._schemas: list[bytes] = []  # Schema records, for the summary
         self._chunk_indexes: list[bytes] = []
+        self._sealed = 0  # chunks sealed so far (written, or about to be)
         self._metadata_indexes: list[bytes] = []
         self._metadata_count = 0
         self._counts: dict[int, int] = {}  # channel id -> messages, in order of first message
@@ -1096,15 +1110,26 @@ class McapWriter:
 
     def _finalize_chunk(self) -> None:
         """Write the open chunk and its message indexes (nothing without messages)."""
+        sealed = self.seal_chunk()
+        if sealed is not None:
+            self.write_sealed(sealed)
+
+    def seal_chunk(self) -> SealedChunk | None:
+        """Take the open chunk out of the writer, in memory only, and start an empty one.
+
+        Returns None when the chunk holds no messages. The result must be handed to
+        :meth:`write_sealed` before the next one is sealed: chunks reach the stream in the order
+        they were sealed. Splitting the two lets a writer that is shared between threads seal
+        under a lock (cheap: the bytes and the index arrays are packed, nothing is compressed)
+        and compress and write outside it.
+        """
         if self._chunk_messages == 0:
-            return
+            return None
         buf = self._buf
-        usize = len(buf)
-        crc = zlib.crc32(buf)
-        data = self._compress(buf) if self._compress is not None else bytes(buf)
         lows: list[int] = []
         highs: list[int] = []
         counts = self._counts
+        ids: list[int] = []
         indexes: list[bytes] = []
         for ch in self._order:
             ix = ch.index
@@ -1113,16 +1138,31 @@ class McapWriter:
             highs.append(max(times))
             counts[ch.id] = counts.get(ch.id, 0) + len(times)
             arr = struct.pack(f"<{len(ix)}Q", *ix)
+            ids.append(ch.id)
             indexes.append(_record(_OP_MESSAGE_INDEX,
                                    struct.pack("<HI", ch.id, len(arr)) + arr))
             ix.clear()
         start = min(lows)
         end = max(highs)
-        if not self._chunk_indexes:  # the file's first chunk
+        if self._sealed == 0:  # the file's first chunk
             self._start_time = start
         else:
             self._start_time = min(self._start_time, start)
         self._end_time = max(self._end_time, end)
+        self._sealed += 1
+        sealed = SealedChunk(bytes(buf), start, end, ids, indexes)
+        buf.clear()
+        self._order.clear()
+        self._chunk_messages = 0
+        return sealed
+
+    def write_sealed(self, sealed: SealedChunk) -> None:
+        """Compress a chunk from :meth:`seal_chunk` and write it and its message indexes."""
+        body = sealed.body
+        usize = len(body)
+        crc = zlib.crc32(body)
+        data = self._compress(body) if self._compress is not None else body
+        start, end = sealed.start, sealed.end
         comp = self.compression.encode()
         head = _HEAD.pack(_OP_CHUNK, 8 + 8 + 8 + 4 + 4 + len(comp) + 8 + len(data)) + struct.pack(
             "<QQQII", start, end, usize, crc, len(comp)) + comp + _U64.pack(len(data))
@@ -1134,18 +1174,15 @@ class McapWriter:
         index_start = chunk_offset + chunk_length
         offsets = []
         pos = index_start
-        for ch, rec in zip(self._order, indexes, strict=True):
-            offsets.append(struct.pack("<HQ", ch.id, pos))
+        for cid, rec in zip(sealed.channel_ids, sealed.indexes, strict=True):
+            offsets.append(struct.pack("<HQ", cid, pos))
             pos += len(rec)
-        stream.write(b"".join(indexes))
+        stream.write(b"".join(sealed.indexes))
         self._chunk_indexes.append(_record(
             _OP_CHUNK_INDEX,
             struct.pack("<QQQQI", start, end, chunk_offset, chunk_length, 10 * len(offsets))
             + b"".join(offsets) + _U64.pack(pos - index_start) + _str(self.compression)
             + struct.pack("<QQ", len(data), usize)))
-        buf.clear()
-        self._order.clear()
-        self._chunk_messages = 0
 
     def flush(self) -> None:
         """Finalise the open chunk (if it has messages) and flush the stream (no fsync)."""

@@ -1,11 +1,15 @@
-"""The MCAP recorder: :class:`~gateway.samples.Record` batches written to files on its own thread.
+"""The MCAP recorder: :class:`~gateway.samples.Record` batches written to rotating files.
 
-The event loop must never wait for a disk, so :meth:`Recorder.submit` only appends a batch to a
-bounded in-memory queue (or drops and counts it when the queue is full) and a writer thread does
-the rest: JSON-encoding, MCAP chunks (zstd), periodic flushes, rotation, and surviving write errors.
-The encoding and the MCAP records are :mod:`gateway.mcapio`'s
-(:func:`~gateway.mcapio.encode_message`, :class:`~gateway.mcapio.McapWriter`): a batch is encoded
-and added to the open chunk in one loop.
+The event loop must never wait for a disk. When the writer thread has caught up (the usual case),
+:meth:`Recorder.submit` encodes the batch and adds it to the open chunk in memory at once, under a
+lock the writer thread takes only to seal a chunk (no compression, no I/O under it); the writer
+thread compresses (zstd) and writes sealed chunks every ``flush_s``, rotates, and survives write
+errors. Otherwise (a chunk just filled up, the disk is slow, a file is being rotated) the batch
+waits in a bounded queue for the writer thread, or is dropped and counted when the queue is full,
+and everything after it waits too, so that nothing overtakes it. Adding in place spares the
+writer thread a wake-up per batch: at the demo's load those wake-ups (and the GIL hand-overs they
+bring) cost more than the encoding. The encoding and the MCAP records are :mod:`gateway.mcapio`'s
+(:func:`~gateway.mcapio.encode_message`, :class:`~gateway.mcapio.McapWriter`).
 
 What a crash costs
     Every file has its final name from the moment it is opened (no ``.active`` rename step): a
@@ -39,7 +43,7 @@ from typing import IO, Final
 
 from gateway import __version__
 from gateway.errors import RecorderError
-from gateway.mcapio import McapWriter, encode_message
+from gateway.mcapio import McapWriter, SealedChunk, encode_message
 from gateway.samples import Record
 from gateway.schemas import DRAFT, SCHEMAS
 
@@ -143,8 +147,8 @@ def _iso(utc_ns: int) -> str:
 class _File:
     """One open recording: the MCAP writer, its stream and its per-file registrations."""
 
-    __slots__ = ("flushed", "on_disk", "path", "schemas", "start_mono_ns", "start_utc_ns",
-                 "stream", "writer")
+    __slots__ = ("broken", "flushed", "inline", "on_disk", "path", "schemas", "start_mono_ns",
+                 "start_utc_ns", "stream", "writer")
 
     def __init__(self, path: Path, stream: IO[bytes], start_utc_ns: int, chunk_size: int,
                  recorder: Recorder) -> None:
@@ -165,6 +169,12 @@ class _File:
         self.on_disk = 0
         #: writer.messages at the last flush
         self.flushed = 0
+        #: True while submit() may add to the open chunk itself (under Recorder._lock); only the
+        #: writer thread sets it, when its queue is empty. While False, only the writer thread
+        #: touches ``writer``.
+        self.inline = False
+        #: an unexpected error from an in-place add: the writer thread abandons the file
+        self.broken: Exception | None = None
 
     @property
     def messages(self) -> int:
@@ -250,10 +260,11 @@ class Recorder:
         self._utc_now_ns = utc_now_ns
         self._mono_now_ns = mono_now_ns
 
-        # deque.append/popleft are atomic: rotate() needs no lock (it may run in a signal handler);
-        # the lock only guards the depth/drop counters that submit() checks against queue_size.
+        # deque.append/popleft are atomic: rotate() needs no lock (it may run in a signal handler).
+        # The lock guards the counters and, while the open file's ``inline`` is set, its writer.
+        # Re-entrant: an in-place add settles its counters as the writer thread's adds do.
         self._queue: deque[_Item] = deque()
-        self._lock = threading.Lock()
+        self._lock = threading.RLock()
         self._wake = threading.Event()
         self._depth = 0
         self._dropped = 0
@@ -323,11 +334,16 @@ class Recorder:
             Channel metadata: driver, the sensor's config, the device's conventions.
         """
         item = _Declare(topic, schema, {str(k): str(v) for k, v in metadata.items()})
-        self._queue.append(item)
+        with self._lock:
+            f = self._file
+            if f is not None:
+                f.inline = False  # the channel goes first: no later batch may overtake it
+            self._queue.append(item)
         self._wake.set()
 
     def submit(self, records: Sequence[Record]) -> None:
-        """Queue a batch for writing; never blocks. A batch that does not fit is dropped whole.
+        """Add a batch to the open chunk, or queue it for the writer thread; never waits for
+        the disk. A batch that does not fit in the queue is dropped whole (and counted).
 
         Parameters
         ----------
@@ -338,18 +354,44 @@ class Recorder:
         if n == 0:
             return
         with self._lock:
-            if self._closing or self._depth + n > self.queue_size:
+            if self._closing:
                 self._dropped += n
                 return
-            self._depth += n
-            self._queue.append(records)
+            f = self._file
+            if f is not None and f.inline and self._due_rotation(f):
+                # Past the size or age limit: this batch starts the new file (the writer thread
+                # rotates first), whose name then carries the time it really starts at.
+                f.inline = False
+            if f is not None and f.inline:
+                try:
+                    i = self._write_batch(f, records)
+                except Exception as e:
+                    # A bug (a record the writer chokes on): the writer thread abandons the file,
+                    # as when it meets one itself; the rest of the batch is lost, counted.
+                    f.inline = False
+                    f.broken = e
+                    self._dropped += n - f.writer.position
+                    i = n
+                else:
+                    if i >= n and f.writer.buffered < self.chunk_size:
+                        return
+                    # The chunk is full: the writer thread writes it, and the rest of the batch
+                    # (and what comes after it, until it has caught up) waits in the queue.
+                    f.inline = False
+                records = records[i:]
+                n -= i
+            if n and self._depth + n > self.queue_size:
+                self._dropped += n
+            elif n:
+                self._depth += n
+                self._queue.append(records)
         self._wake.set()
 
     def rotate(self) -> None:
         """Start a new file after what is queued now (e.g. on SIGHUP). Nothing is dropped.
 
         Lock-free, so it is safe to call from a signal handler; the writer picks the request up
-        within ``flush_s``.
+        within ``flush_s`` (batches added in place until then go to the old file).
         """
         self._queue.append(_ROTATE)
 
@@ -457,15 +499,29 @@ class Recorder:
         range): left out, counted by the writer, and the last error."""
         self._last_error = f"{r.topic}: {e}"
 
+    def _seal(self, f: _File) -> tuple[SealedChunk | None, int]:
+        """The open chunk taken out under the lock (in-place adds go on into a new one), and the
+        file's message count at that point."""
+        with self._lock:
+            return f.writer.seal_chunk(), f.writer.messages
+
     def _flush(self, f: _File) -> None:
         """Finalise the open chunk and hand everything to the OS (not fsync)."""
-        f.writer.flush()
+        sealed, messages = self._seal(f)
+        if sealed is not None:
+            f.writer.write_sealed(sealed)
+        f.stream.flush()
         f.on_disk = f.stream.tell()
-        f.flushed = f.writer.messages
+        f.flushed = messages
 
     def _finish(self, f: _File) -> None:
         """Summary and indexes, then close: the clean end of a file. Raises OSError from the disk,
         leaving ``self._file`` set so that :meth:`_write_failed` abandons it."""
+        with self._lock:
+            f.inline = False
+        sealed, _ = self._seal(f)
+        if sealed is not None:
+            f.writer.write_sealed(sealed)
         f.writer.finish()
         f.stream.flush()
         os.fsync(f.stream.fileno())
@@ -494,40 +550,52 @@ class Recorder:
         self._last_error = f"{f.path if f is not None else self.directory}: {e}"
         log.warning("recording: %s; retrying in %g s", self._last_error, self.retry_s)
         if f is not None:
-            lost = f.unflushed
-            self._messages -= lost
-            f.flushed = f.writer.messages
-            self._abandon(f)
             with self._lock:
+                f.inline = False
+                lost = f.unflushed
+                self._messages -= lost
                 self._dropped += lost
+                f.flushed = f.writer.messages
+            self._abandon(f)
 
-    def _write_batch(self, f: _File, batch: Sequence[Record]) -> None:
-        """Encode and add a batch; finalise chunks at ``chunk_size``. Raises OSError from the disk.
+    def _write_batch(self, f: _File, batch: Sequence[Record], start: int = 0) -> int:
+        """Encode and add ``batch[start:]`` to the open chunk, in memory, until the chunk is full;
+        returns the index after the last record consumed. Called by :meth:`submit` (holding the
+        lock, the file ``inline``) or by the writer thread (the file not ``inline``).
 
         The per-record loop is :meth:`McapWriter.add_records`; the counters are settled once per
-        batch (and also when the disk fails half-way: what was not consumed is dropped, what was
-        added since the last flush is settled by :meth:`_write_failed`).
+        call (what was added since the last flush is settled by :meth:`_write_failed` if the disk
+        fails).
         """
         w = f.writer
-        n = len(batch)
         added0 = w.messages
         bad0 = w.bad_records
-        w.position = 0
+        w.position = start
         try:
-            i = 0
+            return w.add_records(batch, start)
+        finally:
+            bad = w.bad_records - bad0
+            with self._lock:
+                self._messages += w.messages - added0
+                self._encode_errors += bad
+                self._dropped += bad
+
+    def _write_queued(self, f: _File, batch: Sequence[Record]) -> None:
+        """A batch from the queue: added, chunks written as they fill. Raises OSError from the
+        disk; what was not consumed is then dropped (counted)."""
+        n = len(batch)
+        i = 0
+        try:
             while True:
-                i = w.add_records(batch, i)
-                if w.buffered >= self.chunk_size:
+                i = self._write_batch(f, batch, i)
+                if f.writer.buffered >= self.chunk_size:
                     self._flush(f)
                 if i >= n:
                     break
         finally:
-            bad = w.bad_records - bad0
-            self._messages += w.messages - added0
-            self._encode_errors += bad
             with self._lock:
                 self._depth -= n
-                self._dropped += bad + n - w.position
+                self._dropped += n - f.writer.position
 
     def _due_rotation(self, f: _File) -> bool:
         # A file without messages never rotates by size: with a limit below the size of the
@@ -564,7 +632,7 @@ class Recorder:
                 self._rotate_now()
                 f = self._file
                 assert f is not None
-            self._write_batch(f, item)
+            self._write_queued(f, item)
 
     def _drop_queue(self) -> None:
         """Closing without a writable file: count everything still queued as dropped."""
@@ -603,6 +671,14 @@ class Recorder:
                         continue
                     self._open_next()
                     last_flush = last_fsync = mono()
+                f = self._file
+                assert f is not None
+                if f.broken is not None:
+                    raise f.broken
+                if queue:
+                    # The queue goes first: no batch may be added in place before it is written.
+                    with self._lock:
+                        f.inline = False
                 # Drain, but come up for the flush timer even when submitters never pause.
                 while queue:
                     self._handle(queue.popleft())
@@ -614,7 +690,7 @@ class Recorder:
                 if self._due_rotation(f):
                     self._rotate_now()
                     last_flush = last_fsync = now
-                elif now - last_flush >= flush_s:
+                elif now - last_flush >= flush_s or f.writer.buffered >= self.chunk_size:
                     if f.unflushed or f.writer.buffered:
                         self._flush(f)
                     last_flush = now
@@ -625,6 +701,11 @@ class Recorder:
                     assert self._file is not None
                     self._finish(self._file)
                     return
+                # Caught up: batches may go straight to the open chunk again.
+                with self._lock:
+                    f = self._file
+                    if f is not None and not queue and not self._closing:
+                        f.inline = True
             except Exception as e:
                 # OSError is the disk (full, gone, read-only). Anything else is a bug, but the
                 # thread must survive it too: the open chunk may be inconsistent, so the file is

@@ -530,14 +530,23 @@ def test_queue_overflow_drops_whole_batches_and_never_blocks(tmp_path: Path) -> 
     assert numbers(rec.stats.files_written) == list(range(100))
 
 
+class _SlowDisk(io.FileIO):
+    """A file whose every write takes 20 ms (a disk that cannot keep up)."""
+
+    def write(self, b: Any) -> int:
+        time.sleep(0.02)
+        return super().write(b)
+
+
 class _SlowRecorder(Recorder):
-    def _write_batch(self, f: Any, batch: Any) -> None:
-        time.sleep(0.002)  # a slow disk
-        super()._write_batch(f, batch)
+    def _open_stream(self, path: Path) -> IO[bytes]:
+        return _SlowDisk(path, "x")
 
 
 def test_overflow_while_running_counts_every_record(tmp_path: Path) -> None:
-    rec = _SlowRecorder(tmp_path, queue_size=500)
+    # Small chunks: they fill while the writer thread is stuck writing, batches queue up behind
+    # them, and past queue_size they are dropped; submit never waits for the disk.
+    rec = _SlowRecorder(tmp_path, queue_size=500, chunk_size=4000)
     rec.start()
     worst = 0.0
     total = 0
@@ -553,6 +562,55 @@ def test_overflow_while_running_counts_every_record(tmp_path: Path) -> None:
     assert st.dropped > 0 and st.messages_written + st.dropped == total
     assert len(numbers(st.files_written)) == st.messages_written
     assert st.queue_depth == 0
+
+
+class _SlowishDisk(io.FileIO):
+    def write(self, b: Any) -> int:
+        time.sleep(0.003)
+        return super().write(b)
+
+
+class _SlowishRecorder(Recorder):
+    def _open_stream(self, path: Path) -> IO[bytes]:
+        return _SlowishDisk(path, "x")
+
+
+def test_caught_up_batches_go_to_the_open_chunk_at_once_and_nothing_overtakes_the_queue(
+        tmp_path: Path) -> None:
+    # Once the writer thread has caught up, submit() adds a batch to the open chunk itself: it is
+    # counted as written when submit() returns, before any wake-up of the writer thread.
+    rec = Recorder(tmp_path, flush_s=0.02)
+    rec.start()
+    f = rec._file
+    assert f is not None
+    wait_until(lambda: f.inline)
+    rec.submit([tick(0), tick(1)])
+    assert rec.stats.messages_written == 2 and rec.stats.queue_depth == 0
+    # A channel declared now comes before the next batch, which goes to it.
+    rec.declare("/raw/x", "gateway.Raw", {"driver": "nmea0183"})
+    rec.submit([Record("/raw/x", "gateway.Raw", T0, T0, {"data": b"$X*00\r\n"})])
+    rec.close()
+    msgs = list(iter_messages(rec.stats.files_written))
+    assert [m.metadata for m in msgs if m.topic == "/raw/x"] == [{"driver": "nmea0183"}]
+    # With small chunks on a slow disk, batches switch between the open chunk (writer caught
+    # up) and the queue (a chunk full, the writer busy writing it) all the time: each record
+    # is still written once, in submission order (one log time for all: reading keeps the write
+    # order of ties, where it would otherwise sort by log time).
+    rec = _SlowishRecorder(tmp_path / "slow", chunk_size=1500, flush_s=0.01, queue_size=10**6)
+    rec.start()
+    total = 0
+    queued = 0
+    for k in range(200):
+        rec.submit([tick(total + j, t=T0) for j in range(7)])
+        total += 7
+        queued += rec.stats.queue_depth > 0
+        if k % 20 == 0:
+            time.sleep(0.02)
+    rec.close()
+    st = rec.stats
+    assert 0 < queued < 200
+    assert st.dropped == 0 and st.messages_written == total
+    assert numbers(st.files_written) == list(range(total))
 
 
 def test_close_is_idempotent_and_submit_after_close_is_counted(tmp_path: Path) -> None:
