@@ -112,16 +112,16 @@ _wb = grec.Recorder._write_batch
 def _bin(ns):
     return 0 if ns < 1000 else min(NB - 1, int((math.log10(ns) - 3.0) * 25))
 
-def _write_batch(self, f, batch):
-    _wb(self, f, batch)
+def _write_batch(self, f, batch, start=0):
+    end = _wb(self, f, batch, start)
     if not clocks:
-        return
+        return end
     m = mono()
     now = clocks[0].utc_ns(m)
     h = hist.get(now // 1_000_000_000)
     if h is None:
         h = hist[now // 1_000_000_000] = [0, 0] + [0] * NB
-    for r in batch:
+    for r in batch[start:end]:
         if not r.topic.startswith("/raw/"):
             continue
         lat = now - r.log_time_ns
@@ -135,6 +135,7 @@ def _write_batch(self, f, batch):
             t_read = read_of.pop(id(r), None)
             if t_read is not None:
                 exact_last.append(m - t_read)
+    return end
 
 grec.Recorder._write_batch = _write_batch
 _submit = grec.Recorder.submit
@@ -164,8 +165,9 @@ def _on_data(self, data, t):
 gpipe.SensorPipeline.on_data = _on_data
 
 # Where the writer thread and the GIL go: (monotonic start ns, duration ns) of the recorder's
-# chunk flushes, its fsyncs and the processors' batches (first CAP of each).
-spans = {"flush": [], "fsync": [], "process": []}
+# chunk flushes, its fsyncs, the processors' on-loop part and their estimator jobs (first CAP
+# of each).
+spans = {"flush": [], "fsync": [], "process": [], "heavy": []}
 
 def _timed(kind, fn):
     def wrapper(*a, **k):
@@ -182,14 +184,16 @@ import gateway.daemon as gdaemon
 grec.Recorder._flush = _timed("flush", grec.Recorder._flush)
 _os.fsync = _timed("fsync", _os.fsync)
 gdaemon.Gateway._process = _timed("process", gdaemon.Gateway._process)
+gdaemon.Gateway._run_heavy = staticmethod(_timed("heavy", gdaemon.Gateway._run_heavy))
 exact_t = []
 _wb2 = grec.Recorder._write_batch
 
-def _write_batch_t(self, f, batch):
-    _wb2(self, f, batch)
+def _write_batch_t(self, f, batch, start=0):
+    end = _wb2(self, f, batch, start)
     if len(exact_t) < CAP:
         m = mono()
-        exact_t.extend(m for r in batch if r.topic.startswith("/raw/"))
+        exact_t.extend(m for r in batch[start:end] if r.topic.startswith("/raw/"))
+    return end
 
 grec.Recorder._write_batch = _write_batch_t
 
@@ -350,7 +354,7 @@ def part_cpu(seconds: float, repeats: int, slice_s: float, mults: Sequence[float
 def _stalls(d: dict[str, Any]) -> None:
     """What the frames over 2 ms after their last read were written behind."""
     spans = d["spans"]
-    for kind in ("flush", "fsync", "process"):
+    for kind in ("flush", "fsync", "process", "heavy"):
         durs = [x[1] / 1e6 for x in spans[kind]]
         if durs:
             wall = max(1e-9, (spans[kind][-1][0] - spans[kind][0][0]) / 1e6)

@@ -51,6 +51,9 @@ BOOT_ID = _boot_id()
 
 log = logging.getLogger("gateway")
 
+#: An estimator update, run on the processing worker thread.
+_Job = Callable[[], list[Record]]
+
 
 def _mavlink_transport(cfg: GatewayConfig, s: SensorConfig, sink: SensorPipeline
                        ) -> StreamTransport:
@@ -141,6 +144,10 @@ class Gateway:
         from gateway.processing import processors_for
 
         self.processors = list(processors_for(cfg))
+        for proc in self.processors:
+            if hasattr(proc, "defer_heavy"):
+                # estimator updates go to the worker thread (see _processing_loop)
+                proc.defer_heavy = True
         self._proc_queue: AsyncQueue[Sample] | None = None
         if self.processors:
             # Bounded: if the processors fall behind, samples are dropped (counted in the bus
@@ -269,24 +276,44 @@ class Gateway:
             if self.status_count % every == 0:
                 self.log_status(msg)
 
-    def _process(self, batch: list[Sample]) -> list[Record]:
+    def _process(self, batch: list[Sample]) -> tuple[list[Record], list[_Job]]:
+        """The processors' light part (synchronisation), on the event loop: its records, and the
+        estimator updates that came due, for the worker thread."""
         out: list[Record] = []
+        jobs: list[_Job] = []
         for p in self.processors:
             try:
                 out += p.process(batch)
+                take = getattr(p, "take_heavy", None)
+                job = take() if take is not None else None
+                if job is not None:
+                    jobs.append(job)
             except Exception:  # a processor bug must not take the daemon (or the recording) down
                 log.exception("processor %s failed on a batch of %d samples; batch skipped",
                               type(p).__name__, len(batch))
+        return out, jobs
+
+    @staticmethod
+    def _run_heavy(jobs: list[_Job]) -> list[Record]:
+        out: list[Record] = []
+        for job in jobs:
+            try:
+                out += job()
+            except Exception:
+                log.exception("estimator update failed; its estimate is skipped")
         return out
 
     #: How often queued samples go to the processors. Handing each read's samples over at once
-    #: (some 50 hops a second at the demo's load, each a thread wake-up both ways) cost the event
-    #: loop more than the processing itself; the processors' output does not depend on how the
-    #: samples are batched, and 0.1 s is far below any estimator's update interval.
+    #: (some 50 a second at the demo's load) cost the event loop more than the processing
+    #: itself; the processors' output does not depend on how the samples are batched, and 0.1 s
+    #: is far below any estimator's update interval.
     PROCESS_INTERVAL_S = 0.1
 
     async def _processing_loop(self, stop: asyncio.Event) -> None:
-        # One worker thread, so batches are processed in order; the loop only hands them over.
+        # Synchronisation (tens of microseconds a tick) runs here on the event loop; estimator
+        # updates (up to hundreds of milliseconds, every few seconds) on one worker thread, which
+        # the loop awaits before the next tick, so that everything stays in order. A hop to the
+        # worker on every tick cost more (two thread wake-ups) than the synchronisation itself.
         assert self._proc_queue is not None
         q = self._proc_queue
         loop = asyncio.get_running_loop()
@@ -296,9 +323,13 @@ class Gateway:
                     await asyncio.wait_for(stop.wait(), timeout=self.PROCESS_INTERVAL_S)
                 batch = q.take_all()  # on stop too: what arrived last is processed
                 if batch:
-                    recs = await loop.run_in_executor(ex, self._process, batch)
+                    recs, jobs = self._process(batch)
                     if recs:
                         self.records.publish(recs)
+                    if jobs:
+                        recs = await loop.run_in_executor(ex, self._run_heavy, jobs)
+                        if recs:
+                            self.records.publish(recs)
 
     async def _watchdog_loop(self, stop: asyncio.Event, interval_s: float) -> None:
         # From the event loop itself: if the loop stalls, the pings stop and systemd restarts us.

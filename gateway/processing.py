@@ -14,7 +14,7 @@ from __future__ import annotations
 import bisect
 import logging
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -141,6 +141,12 @@ class SyncProcessor:
                 water_speed="log" if cfg.sync.water_speed else "auto"))
             self._gps_feed = _HeldFeed(self.gps_velocity.publish_period_ns)
         self._uv: tuple[float, float, int] | None = None
+        #: True: an estimator update that is due is not run inside :meth:`process` but left for
+        #: :meth:`take_heavy` (the live daemon runs synchronisation on the event loop and only
+        #: the estimators' updates on its worker thread). Replay leaves it False.
+        self.defer_heavy = False
+        self._motion_due = False
+        self._gps_due = False
 
     #: time constant (s) of the mean velocity that decides "keeping station": wave-induced
     #: surge and sway (tenths of m/s at wave periods) must not flip the decision
@@ -200,7 +206,10 @@ class SyncProcessor:
                     due |= self._motion_feed.add(t, (t, o.heave_m, o.roll_deg, o.pitch_deg,
                                                      self.headings.at(t)))
             if due:
-                recs += self._feed_motion()
+                if self.defer_heavy:
+                    self._motion_due = True
+                else:
+                    recs += self._feed_motion()
         if self.gps_velocity is not None:
             vel = [o for o in outs if isinstance(o, BodyVelocity)]
             feed: list[object] = [*self._logs, *vel]
@@ -210,13 +219,42 @@ class SyncProcessor:
             for x in feed:
                 due |= self._gps_feed.add(int(getattr(x, "t_valid_ns", 0)), x)
             if due:
-                recs += self._feed_gps()
+                if self.defer_heavy:
+                    self._gps_due = True
+                else:
+                    recs += self._feed_gps()
         return recs
+
+    def take_heavy(self) -> Callable[[], list[Record]] | None:
+        """The estimator updates that came due in :meth:`process` calls since the last call
+        (with :attr:`defer_heavy`), as one job for a worker thread; None when there are none.
+
+        The estimators get the same inputs in the same order as when fed inside
+        :meth:`process` (their held inputs, and any held after the due one, which changes
+        nothing: they are batch-invariant), so they give the same estimates.
+        """
+        motion, gps = self._motion_due, self._gps_due
+        if not (motion or gps):
+            return None
+        self._motion_due = self._gps_due = False
+        # The held inputs are taken now, on the caller's thread: the next process() call then
+        # holds into a fresh list while the job runs.
+        rows = self._motion_feed.take() if motion else []
+        samples = self._gps_feed.take() if gps else []
+
+        def job() -> list[Record]:
+            return self._update_motion(rows) + self._update_gps(samples)
+
+        return job
 
     def _feed_motion(self) -> list[Record]:
         if self.motion_rao is None or not self._motion_feed.items:
             return []
-        rows = self._motion_feed.take()
+        return self._update_motion(self._motion_feed.take())
+
+    def _update_motion(self, rows: list[Any]) -> list[Record]:
+        if self.motion_rao is None or not rows:
+            return []
         # times straight from the ints (a float array would round ns times of today's dates)
         t = np.fromiter((r[0] for r in rows), np.int64, len(rows))
         v = np.array([r[1:] for r in rows], dtype=np.float64)
@@ -227,9 +265,14 @@ class SyncProcessor:
     def _feed_gps(self) -> list[Record]:
         if self.gps_velocity is None or not self._gps_feed.items:
             return []
+        return self._update_gps(self._gps_feed.take())
+
+    def _update_gps(self, samples: list[Any]) -> list[Record]:
+        if self.gps_velocity is None or not samples:
+            return []
         return [Record("/waves/gps_velocity", "gateway.WavesGpsVelocity", g.window_end_ns,
                        g.window_end_ns, g.to_message())
-                for g in self.gps_velocity.update_samples(self._gps_feed.take())]
+                for g in self.gps_velocity.update_samples(samples)]
 
 
 def processors_for(cfg: GatewayConfig) -> Sequence[Processor]:

@@ -66,11 +66,41 @@ def test_batching_does_not_change_the_estimates(tmp_path: Path,
     # handed over sample by sample instead, every call returns the same records (the same
     # topics and times, so every estimate comes out with the same sample), with the same values
     # but for the rounding of the estimators' array arithmetic on other batch sizes
+    # The live daemon (defer_heavy): process() on the event loop gives the synchronisation's
+    # records only; the estimator updates that came due are taken as a job for its worker
+    # thread, run before the next batch. The same synchronisation records in the same order,
+    # and the same estimates (same topics and times, values to rounding: the estimators may get
+    # the samples held after the due one in the same update).
+    p = SyncProcessor(cfg)
+    p.defer_heavy = True
+    live: list[Record] = []
+    jobs = 0
+    for b in batches:
+        got = p.process(b)
+        assert not any(r.topic.startswith("/waves/") for r in got)
+        live += got
+        job = p.take_heavy()
+        if job is not None:
+            jobs += 1
+            live += job()
+    live += p.finish()
+    assert jobs > 10
+    rows = [(r.topic, r.log_time_ns, dict(r.message)) for r in live]
+    assert [r for r in rows if not r[0].startswith("/waves/")] == \
+        [r for r in one if not r[0].startswith("/waves/")]
+    _same_to_rounding([[r for r in rows if r[0].startswith("/waves/")]],
+                      [[r for r in one if r[0].startswith("/waves/")]])
     monkeypatch.setattr(_HeldFeed, "MAX_HELD", 1)
     unheld = calls([[s] for s in samples])
-    assert [[(t, lt) for t, lt, _m in rs] for rs in unheld] == \
-        [[(t, lt) for t, lt, _m in rs] for rs in per_sample]
-    for rs_u, rs_h in zip(unheld, per_sample, strict=True):
+    _same_to_rounding(unheld, per_sample)
+
+
+def _same_to_rounding(got: list[list[tuple[str, int, dict[str, object]]]],
+                      want: list[list[tuple[str, int, dict[str, object]]]]) -> None:
+    """The same records in the same calls (topics and times exactly), numbers to 1e-9."""
+    assert [[(t, lt) for t, lt, _m in rs] for rs in got] == \
+        [[(t, lt) for t, lt, _m in rs] for rs in want]
+    for rs_u, rs_h in zip(got, want, strict=True):
         for (_t, _lt, mu), (_t2, _lt2, mh) in zip(rs_u, rs_h, strict=True):
             fu, fh = _flat(mu), _flat(mh)
             assert fu.keys() == fh.keys()
