@@ -169,9 +169,9 @@ class _File:
         self.on_disk = 0
         #: writer.messages at the last flush
         self.flushed = 0
-        #: True while submit() may add to the open chunk itself (under Recorder._lock); only the
-        #: writer thread sets it, when its queue is empty. While False, only the writer thread
-        #: touches ``writer``.
+        #: True while submit() may add to the open chunk itself (under Recorder._lock). Only the
+        #: writer thread sets it, when its queue is empty; submit() and declare() clear it when
+        #: they queue something. While False, only the writer thread touches ``writer``.
         self.inline = False
         #: an unexpected error from an in-place add: the writer thread abandons the file
         self.broken: Exception | None = None
