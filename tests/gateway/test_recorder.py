@@ -531,16 +531,24 @@ def test_queue_overflow_drops_whole_batches_and_never_blocks(tmp_path: Path) -> 
 
 
 class _SlowDisk(io.FileIO):
-    """A file whose every write takes 20 ms (a disk that cannot keep up)."""
+    """A file whose every write takes ``delay_s`` (a disk that cannot keep up)."""
+
+    delay_s = 0.02
 
     def write(self, b: Any) -> int:
-        time.sleep(0.02)
+        time.sleep(self.delay_s)
         return super().write(b)
 
 
 class _SlowRecorder(Recorder):
+    """Writes through a :class:`_SlowDisk` of ``disk_delay_s`` per write."""
+
+    disk_delay_s = 0.02
+
     def _open_stream(self, path: Path) -> IO[bytes]:
-        return _SlowDisk(path, "x")
+        f = _SlowDisk(path, "x")
+        f.delay_s = self.disk_delay_s
+        return f
 
 
 def test_overflow_while_running_counts_every_record(tmp_path: Path) -> None:
@@ -564,17 +572,6 @@ def test_overflow_while_running_counts_every_record(tmp_path: Path) -> None:
     assert st.queue_depth == 0
 
 
-class _SlowishDisk(io.FileIO):
-    def write(self, b: Any) -> int:
-        time.sleep(0.003)
-        return super().write(b)
-
-
-class _SlowishRecorder(Recorder):
-    def _open_stream(self, path: Path) -> IO[bytes]:
-        return _SlowishDisk(path, "x")
-
-
 def test_caught_up_batches_go_to_the_open_chunk_at_once_and_nothing_overtakes_the_queue(
         tmp_path: Path) -> None:
     # Once the writer thread has caught up, submit() adds a batch to the open chunk itself: it is
@@ -596,7 +593,8 @@ def test_caught_up_batches_go_to_the_open_chunk_at_once_and_nothing_overtakes_th
     # up) and the queue (a chunk full, the writer busy writing it) all the time: each record
     # is still written once, in submission order (one log time for all: reading keeps the write
     # order of ties, where it would otherwise sort by log time).
-    rec = _SlowishRecorder(tmp_path / "slow", chunk_size=1500, flush_s=0.01, queue_size=10**6)
+    rec = _SlowRecorder(tmp_path / "slow", chunk_size=1500, flush_s=0.01, queue_size=10**6)
+    rec.disk_delay_s = 0.003
     rec.start()
     total = 0
     queued = 0
