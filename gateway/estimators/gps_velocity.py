@@ -264,7 +264,8 @@ def wave_frequency_roots(omega_e_abs: ArrayLike, speed_along_m_s: ArrayLike,
     sq = np.sqrt(np.where(ok, disc, 0.0))
     out[..., 0] = np.where(ok, 2.0 * we / (1.0 + sq), np.nan)  # eq. 6 inverted, rationalised
     fol = a > 0.0
-    with np.errstate(divide="ignore", invalid="ignore"):
+    # a tiny positive a (a few 1e-300) overflows 1 / (2 a): that root is beyond any wave anyway
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         out[..., 1] = np.where(fol & ok, (1.0 + sq) / (2.0 * np.where(fol, a, 1.0)), np.nan)
         out[..., 2] = np.where(
             fol, (1.0 + np.sqrt(1.0 + 4.0 * a * we)) / (2.0 * np.where(fol, a, 1.0)), np.nan
