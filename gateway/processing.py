@@ -1,8 +1,10 @@
 """The processors that turn samples into derived records: synchronisation, then the estimators.
 
-:func:`processors_for` builds the chain for a config; the daemon runs it off the event loop,
-replay runs it inline, and both feed it the same samples in the same order, so their output
-agrees. Data flows one way: samples -> synchronisation -> estimators -> records on the bus.
+:func:`processors_for` builds the chain for a config. The daemon runs the synchronisation on
+the event loop every 0.1 s and the estimators' updates, when one is due, on a worker thread
+(:attr:`SyncProcessor.defer_heavy`); replay runs it all inline. Both feed it the same samples in
+the same order, so their output agrees. Data flows one way: samples -> synchronisation ->
+estimators -> records on the bus.
 
 Times of derived records: ``publish_time`` is the measurement time the value refers to
 (``t_valid_ns``); ``log_time`` is the same instant (derived values were never received, and a
