@@ -34,7 +34,7 @@ from typing import Any, Protocol
 
 import can
 
-from gateway.transports.base import Backoff, StreamSink, StreamTransport
+from gateway.transports.base import Backoff, StreamSink, StreamTransport, wait_lost
 
 log = logging.getLogger(__name__)
 
@@ -163,13 +163,7 @@ class CanTransport(StreamTransport):
                                           args=(bus, loop, quit_thread, gone),
                                           name=f"can-{self.name}", daemon=True)
                 thread.start()
-            stopper = asyncio.ensure_future(stop.wait())
-            waiting: set[asyncio.Future[Any]] = {lost, stopper}
-            try:
-                await asyncio.wait(waiting, return_when=asyncio.FIRST_COMPLETED)
-            finally:
-                stopper.cancel()
-            return lost.result() if lost.done() else "stopped"
+            return await wait_lost(lost, stop)
         finally:
             if fd >= 0:
                 with contextlib.suppress(Exception):

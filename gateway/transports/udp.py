@@ -29,7 +29,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from gateway.transports.base import Backoff, StreamSink, StreamTransport
+from gateway.transports.base import Backoff, StreamSink, StreamTransport, wait_lost
 
 log = logging.getLogger(__name__)
 
@@ -185,12 +185,8 @@ class UdpTransport(StreamTransport):
             where = f"{self.local_address[0]}:{self.local_address[1]}" if self.local_address \
                 else f"{ep.host}:{ep.port}"
             self._connected(f"listening on {where}")
-        stopper = asyncio.ensure_future(stop.wait())
-        waiting: set[asyncio.Future[Any]] = {proto.lost, stopper}
         try:
-            await asyncio.wait(waiting, return_when=asyncio.FIRST_COMPLETED)
+            return await wait_lost(proto.lost, stop)
         finally:
-            stopper.cancel()
             self.datagrams += proto.datagrams
             transport.close()
-        return proto.lost.result() if proto.lost.done() else "stopped"
