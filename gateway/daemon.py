@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import asyncio
 import concurrent.futures
-import contextlib
 import functools
 import logging
 import signal
@@ -266,11 +265,9 @@ class Gateway:
         loop = asyncio.get_running_loop()
         next_t = loop.time() + interval
         while not stop.is_set():
-            try:
-                await asyncio.wait_for(stop.wait(), timeout=max(0.0, next_t - loop.time()))
+            await asyncio.sleep(max(0.0, next_t - loop.time()))  # run() cancels it at stop
+            if stop.is_set():
                 break
-            except TimeoutError:
-                pass
             next_t += interval
             msg = self.publish_status()
             if self.status_count % every == 0:
@@ -314,29 +311,35 @@ class Gateway:
         # updates (up to hundreds of milliseconds, every few seconds) on one worker thread, which
         # the loop awaits before the next tick, so that everything stays in order. A hop to the
         # worker on every tick cost more (two thread wake-ups) than the synchronisation itself.
+        # The ticks are plain sleeps: ``wait_for(stop.wait(), timeout)`` made and cancelled a task
+        # per tick, some 8 % of the daemon's CPU at the demo's load. run() does not cancel this
+        # loop: once ``stop`` is set it ends within a tick, after a last pass over what arrived.
         assert self._proc_queue is not None
         q = self._proc_queue
         loop = asyncio.get_running_loop()
-        with concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="processors") as ex:
-            while not stop.is_set():
-                with contextlib.suppress(TimeoutError):
-                    await asyncio.wait_for(stop.wait(), timeout=self.PROCESS_INTERVAL_S)
-                batch = q.take_all()  # on stop too: what arrived last is processed
-                if batch:
-                    recs, jobs = self._process(batch)
+
+        async def tick() -> None:
+            batch = q.take_all()
+            if batch:
+                recs, jobs = self._process(batch)
+                if recs:
+                    self.records.publish(recs)
+                if jobs:
+                    recs = await loop.run_in_executor(ex, self._run_heavy, jobs)
                     if recs:
                         self.records.publish(recs)
-                    if jobs:
-                        recs = await loop.run_in_executor(ex, self._run_heavy, jobs)
-                        if recs:
-                            self.records.publish(recs)
+
+        with concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="processors") as ex:
+            while not stop.is_set():
+                await asyncio.sleep(self.PROCESS_INTERVAL_S)
+                await tick()
+            await tick()  # what arrived during the last pass
 
     async def _watchdog_loop(self, stop: asyncio.Event, interval_s: float) -> None:
         # From the event loop itself: if the loop stalls, the pings stop and systemd restarts us.
         while not stop.is_set():
             self.notifier.watchdog()
-            with contextlib.suppress(TimeoutError):
-                await asyncio.wait_for(stop.wait(), timeout=interval_s)
+            await asyncio.sleep(interval_s)  # run() cancels it at stop
 
     async def _retention_loop(self, stop: asyncio.Event) -> None:
         rc = self.cfg.record
@@ -355,8 +358,7 @@ class Gateway:
                 await loop.run_in_executor(None, job)
             except OSError as e:
                 log.warning("disk limits: %s", e)
-            with contextlib.suppress(TimeoutError):
-                await asyncio.wait_for(stop.wait(), timeout=self.RETENTION_EVERY_S)
+            await asyncio.sleep(self.RETENTION_EVERY_S)  # run() cancels it at stop
 
     # -- run ---------------------------------------------------------------------------------
 
@@ -388,8 +390,10 @@ class Gateway:
                  for tr in self.transports]
         tasks.append(asyncio.create_task(self._status_loop(stop), name="status"))
         tasks.append(asyncio.create_task(self._retention_loop(stop), name="retention"))
+        processing: asyncio.Task[None] | None = None
         if self._proc_queue is not None:
-            tasks.append(asyncio.create_task(self._processing_loop(stop), name="processors"))
+            processing = asyncio.create_task(self._processing_loop(stop), name="processors")
+            tasks.append(processing)
         wd = self.notifier.watchdog_interval_s()
         if wd is not None:
             tasks.append(asyncio.create_task(self._watchdog_loop(stop, wd), name="watchdog"))
@@ -402,8 +406,10 @@ class Gateway:
         finally:
             self.notifier.stopping("closing the recording")
             for task in tasks:
-                if not task.done():
+                if not task.done() and task is not processing:
                     task.cancel()
+            # The processing loop ends by itself within a tick, having processed the samples
+            # that arrived last (an estimator update under way cannot be cancelled anyway).
             await asyncio.gather(*tasks, return_exceptions=True)
             self.publish_status()  # the final counters land in the file
             self.log_status(self.status())

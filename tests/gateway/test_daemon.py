@@ -1,0 +1,58 @@
+"""The daemon's loops around the pipelines: what happens to the processors' samples at stop.
+
+Fixture: the simulator's :class:`~gateway.sim.talker.Talker` (gyro, GPS and MRU on real ptys)
+read by an in-process :class:`~gateway.daemon.Gateway` with ``[sync]``.
+"""
+
+from __future__ import annotations
+
+import asyncio
+from pathlib import Path
+
+import pytest
+
+from drivers.base import Heading
+from gateway.config import parse_config
+from gateway.daemon import Gateway
+from gateway.processing import SyncProcessor
+from gateway.samples import Sample
+from gateway.sim.talker import Talker
+
+
+def test_samples_that_arrive_just_before_stop_are_still_processed(tmp_path: Path) -> None:
+    async def main() -> tuple[Gateway, int]:
+        talker = Talker(tmp_path)
+        talker.open()
+        text = "\n".join(
+            f'[[sensors]]\nname = "{n}"\ndriver = "nmea0183"\nport = "{tmp_path / n}"\n'
+            for n in ("gyro", "gps", "mru"))
+        text += ('\n[sync]\nheading = "gyro"\nvelocity = "gps"\nmotion = "mru"\n'
+                 f'[record]\ndir = "{tmp_path / "rec"}"\n')
+        gw = Gateway(parse_config(text, str(tmp_path / "g.toml")))
+        stop = asyncio.Event()
+        task = asyncio.create_task(talker.run(stop))
+        loop = asyncio.get_running_loop()
+        t_late = 0
+
+        def late_sample_then_stop() -> None:
+            # A heading far after everything else, published in the same loop step as the stop:
+            # the processors must still get it.
+            nonlocal t_late
+            t_late = gw.clock.mono_ns() + 5_000_000_000
+            t_utc = gw.clock.utc_ns(t_late)
+            gw.samples.publish([Sample("gyro", t_late, t_utc, t_utc,
+                                       Heading(heading_deg=77.0, source="HE"))])
+            stop.set()
+
+        loop.call_later(2.0, late_sample_then_stop)
+        await gw.run(stop)
+        await task
+        talker.close()
+        return gw, gw.clock.utc_ns(t_late)
+
+    gw, t_late_utc = asyncio.run(main())
+    (proc,) = gw.processors
+    assert isinstance(proc, SyncProcessor)
+    assert gw._proc_queue is not None and len(gw._proc_queue) == 0
+    assert proc.headings.at(t_late_utc) == pytest.approx(77.0, abs=1e-9)
+    assert gw.samples.stats()["processors"]["dropped"] == 0
