@@ -1409,26 +1409,29 @@ class GpsVelocityEstimator:
         epochs up to ``log_max_age_s`` after it)."""
         rows: list[tuple[int, float, float, float, float, float, float, float, float]] = []
         max_age = round(self.params.log_max_age_s * 1e9)
+        # Attributes are read straight and a sample without them skipped on AttributeError: this
+        # runs for every velocity epoch, and a hasattr/getattr per field cost more than the rest.
+        s: Any
         for s in samples:
             payload = getattr(s, "payload", None)
             if payload is not None and hasattr(payload, "stw_m_s"):
-                stw = getattr(payload, "stw_m_s", None)
+                stw = payload.stw_m_s
                 tr = getattr(payload, "transverse_m_s", None)
                 if stw is not None and getattr(payload, "valid", True):
                     self._last_log = (int(getattr(s, "t_valid_ns", 0)), float(stw),
                                       math.nan if tr is None else float(tr))
                 continue
-            if not all(hasattr(s, a) for a in ("t_valid_ns", "u_m_s", "v_m_s", "heading_deg")):
+            try:
+                t = int(s.t_valid_ns)
+                u, v, hdg = s.u_m_s, s.v_m_s, s.heading_deg
+            except AttributeError:
                 continue
-            t = int(getattr(s, "t_valid_ns"))  # noqa: B009
             stw_v, stw_t = math.nan, math.nan
             if self._last_log is not None and 0 <= t - self._last_log[0] <= max_age:
                 stw_v, stw_t = self._last_log[1], self._last_log[2]
             w = getattr(s, "w_down_m_s", getattr(s, "vd_m_s", None))
-            rows.append((t, _f(getattr(s, "u_m_s")), _f(getattr(s, "v_m_s")),  # noqa: B009
-                         _f(getattr(s, "heading_deg")),  # noqa: B009
-                         _f(getattr(s, "sigma_u_m_s", None)), _f(getattr(s, "sigma_v_m_s", None)),
-                         stw_v, stw_t, _f(w)))
+            rows.append((t, _f(u), _f(v), _f(hdg), _f(getattr(s, "sigma_u_m_s", None)),
+                         _f(getattr(s, "sigma_v_m_s", None)), stw_v, stw_t, _f(w)))
         if not rows:
             return []
         a = np.array([r[1:] for r in rows], dtype=np.float64)
