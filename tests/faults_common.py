@@ -16,6 +16,7 @@ import time
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from drivers.base import Counters
 from drivers.nmea0183.sentences import decode_sentence
@@ -115,7 +116,7 @@ class Recording:
 
 def read_recording(files: Iterable[Path], write_order: bool = False) -> Recording:
     rec = Recording()
-    kw = {"reorder_window_s": 0.0} if write_order else {}
+    kw: dict[str, Any] = {"reorder_window_s": 0.0} if write_order else {}
     for m in iter_messages(list(files), on_truncated=rec.truncated.append, **kw):
         rec.ordered.append(m)
         rec.topics.setdefault(m.topic, []).append(m)
@@ -132,7 +133,7 @@ def read_recording(files: Iterable[Path], write_order: bool = False) -> Recordin
 def validate_schemas(files: Iterable[Path]) -> int:
     """Every message validates against its channel's JSON schema; returns how many were
     checked (also used by ``tests/test_e2e_sim_replay.py``)."""
-    import jsonschema
+    import jsonschema  # type: ignore[import-untyped]
 
     validators: dict[int, tuple[object, jsonschema.protocols.Validator]] = {}
     n = 0
