@@ -848,6 +848,10 @@ def _record(opcode: int, body: bytes) -> bytes:
     return _HEAD.pack(opcode, len(body)) + body
 
 
+def _closed_compress(data: object) -> bytes:
+    raise ValueError("McapWriter is closed")
+
+
 class _Channel:
     """A registered channel: its id, sequence counter and the open chunk's message index (log
     time and offset in the chunk, alternating)."""
@@ -1197,15 +1201,18 @@ class McapWriter:
         stream = self.stream
         stream.write(_record(_OP_DATA_END, _U32.pack(0)))
         summary_start = stream.tell()
-        parts: list[bytes] = []
         groups: list[bytes] = []
         size = 0
+        crc = 0
 
+        # Written record by record, the CRC kept as it goes: an hour's summary is thousands of
+        # chunk indexes (MiBs), not worth a copy joined in memory at every rotation.
         def group(opcode: int, records: Iterable[bytes]) -> None:
-            nonlocal size
+            nonlocal size, crc
             begin = size
             for rec in records:
-                parts.append(rec)
+                stream.write(rec)
+                crc = zlib.crc32(rec, crc)
                 size += len(rec)
             groups.append(_record(_OP_SUMMARY_OFFSET, struct.pack(
                 "<BQQ", opcode, summary_start + begin, size - begin)))
@@ -1222,9 +1229,36 @@ class McapWriter:
         group(_OP_ATTACHMENT_INDEX, [])
         group(_OP_METADATA_INDEX, self._metadata_indexes)
         offsets_start = summary_start + size
-        summary = b"".join(parts + groups)
-        footer_head = struct.pack("<BQQQ", _OP_FOOTER, 20, summary_start if summary else 0,
-                                  offsets_start)
-        crc = zlib.crc32(footer_head, zlib.crc32(summary))
-        stream.write(summary + footer_head + _U32.pack(crc) + MAGIC)
+        offsets = b"".join(groups)
+        crc = zlib.crc32(offsets, crc)
+        # the summary is never empty (the offsets at least): its start is always given
+        footer_head = struct.pack("<BQQQ", _OP_FOOTER, 20, summary_start, offsets_start)
+        crc = zlib.crc32(footer_head, crc)
+        stream.write(offsets + footer_head + _U32.pack(crc) + MAGIC)
         self._finished = True
+
+    def close(self) -> None:
+        """Release what the writer holds for its file, at once: the chunk, metadata and message
+        indexes, the schemas and channels, the open chunk, the callbacks and the zstd context
+        (about 0.5 MiB of native memory at the recorder's chunk sizes). Nothing is written and
+        the stream is not closed: call :meth:`finish` first for a complete file. The writer
+        cannot be used after (``messages`` and ``bad_records`` stay readable). Idempotent.
+
+        A long-lived owner that opens a writer per file (the recorder's hourly rotation) calls
+        it so that the old file's state does not wait for its last reference to go, which, in a
+        reference cycle, is a full collection of the cyclic garbage collector: in a daemon that
+        allocates few container objects, hours or never.
+        """
+        self._finished = True
+        self._compress = _closed_compress if self.compression else None
+        self.on_new_topic = None
+        self.on_bad_record = None
+        self._buf = bytearray()
+        self._order = []
+        self._chunk_messages = 0
+        self._by_topic = {}
+        self._channels = []
+        self._schemas = []
+        self._chunk_indexes = []
+        self._metadata_indexes = []
+        self._counts = {}
