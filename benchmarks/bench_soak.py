@@ -2,7 +2,7 @@
 ``gateway run`` on the simulator's ptys for an hour.
 
 Run: ``.venv/bin/python benchmarks/bench_soak.py [--hours 24] [--live-minutes 60]
-[--sample-s 10] [--data-dir DIR] [--keep]``
+[--sample-s 10] [--rotate-minutes M] [--data-dir DIR] [--keep]``
 
 (``--hours 0`` or ``--live-minutes 0`` skips that part; both parts can run as two invocations at
 once, the live one is light.)
@@ -36,6 +36,12 @@ once, the live one is light.)
    90th percentile of the intervals and the mean over the run (after a 10 s warm-up), RSS at
    10/50/90/100 %, its slope over the second half (MiB/h), and the loss counters of the last
    ``/gateway/status`` in the recording.
+   ``--rotate-minutes M`` (e.g. 0.5) sets ``[record] rotate_minutes`` in the gateway's config, so
+   that an hour's worth of file rotations happens in minutes: the recording directory is then
+   watched every second, and each new file is printed with the gateway's RSS just before and
+   just after it appeared; at the end, the mean RSS step per rotation and the least-squares slope
+   of the after-rotation RSS per rotation (over the second half of the rotations, after the
+   allocator's warm-up). Without it, the config's default (60 min) applies.
 The machine is shared: the figures move with other load (CPU % much less than wall-clock rates).
 """
 
@@ -199,7 +205,16 @@ def replay_soak(hours: float, data_dir: Path) -> None:
     out.unlink(missing_ok=True)
 
 
-def live_soak(minutes: float, sample_s: float, keep: bool) -> None:
+def _with_rotation(text: str, rotate_minutes: float) -> str:
+    """The gateway config ``text`` with ``rotate_minutes`` in its ``[record]`` table."""
+    head, sep, tail = text.partition("\n[record]\n")
+    if not sep:
+        raise ValueError("config has no [record] table")
+    return f"{head}{sep}rotate_minutes = {rotate_minutes!r}\n{tail}"
+
+
+def live_soak(minutes: float, sample_s: float, keep: bool,
+              rotate_minutes: float | None = None) -> None:
     from gateway.sim.runner import SimRunner, gateway_config_text
     from gateway.sim.scenario import demo_scenario
 
@@ -207,13 +222,16 @@ def live_soak(minutes: float, sample_s: float, keep: bool) -> None:
     sc = demo_scenario()
     run_dir, rec_dir = work / "sim", work / "rec"
     cfg = work / "gateway.toml"
-    cfg.write_text(gateway_config_text(sc, run_dir, str(rec_dir)))
+    text = gateway_config_text(sc, run_dir, str(rec_dir))
+    cfg.write_text(text if rotate_minutes is None else _with_rotation(text, rotate_minutes))
     runner = SimRunner(sc, run_dir)
     runner.start()
     log = work / "gateway.log"
     gw = _proc.start_gateway(cfg, log)
     warm = 10.0
     rows: list[tuple[float, float, float, float]] = []  # t since start, cpu %, rss, hwm
+    # per rotation: t since start, RSS (MiB) at the last check before and at the first after it
+    rotations: list[tuple[float, float, float]] = []
     try:
         _proc.wait_ready(log, gw)
         print(f"live soak: {minutes:g} min of the demo's devices on ptys (SimRunner) -> gateway "
@@ -223,11 +241,26 @@ def live_soak(minutes: float, sample_s: float, keep: bool) -> None:
         first = prev = _proc.sample(gw.pid)
         me0 = _proc.cpu_s(os.getpid())
         t_end = first.t + minutes * 60.0
+        n_files = len(_proc.recording_files(rec_dir))
+        rss_before = first.rss_mib
         while True:
             now = time.monotonic()
             if now >= t_end:
                 break
-            time.sleep(min(sample_s, t_end - now))
+            t_next = min(now + sample_s, t_end)
+            while rotate_minutes is not None and time.monotonic() < t_next - 1.0:
+                # Watch for rotations: a new file in the directory.
+                time.sleep(1.0)
+                rss = _proc.mem_mib(gw.pid)[0]
+                n = len(_proc.recording_files(rec_dir))
+                if n > n_files:
+                    rotations.append((time.monotonic() - first.t, rss_before, rss))
+                    print(f"  rotation {len(rotations):3d} at t={rotations[-1][0]:7.0f} s: RSS "
+                          f"{rss_before:6.1f} -> {rss:6.1f} MiB ({rss - rss_before:+.2f})",
+                          flush=True)
+                    n_files = n
+                rss_before = rss
+            time.sleep(max(0.0, t_next - time.monotonic()))
             if gw.poll() is not None:
                 raise RuntimeError(f"gateway exited with {gw.returncode}")
             s = _proc.sample(gw.pid)
@@ -261,6 +294,16 @@ def live_soak(minutes: float, sample_s: float, keep: bool) -> None:
     print(f"live soak RSS (MiB) at 10 % {rss_at(0.1):.1f}, 50 % {rss_at(0.5):.1f}, 90 % "
           f"{rss_at(0.9):.1f}, 100 % {rss_at(1.0):.1f}; peak (VmHWM) {rows[-1][3]:.1f}; slope "
           f"over the second half {slope:+.2f} MiB/h")
+    if len(rotations) >= 2:
+        steps = [r[2] - r[1] for r in rotations]
+        later = rotations[len(rotations) // 2:]
+        per_rot = _proc.slope_per_h([k * 3600.0 for k in range(len(later))],
+                                    [r[2] for r in later])
+        print(f"live soak rotations: {len(rotations)} (every {rotate_minutes:g} min); RSS after "
+              f"the first {rotations[0][2]:.1f}, after the last {rotations[-1][2]:.1f} MiB; step "
+              f"at a rotation mean {statistics.mean(steps):+.2f}, max {max(steps):+.2f} MiB; "
+              f"slope of the after-rotation RSS over the second half {per_rot:+.3f} MiB per "
+              "rotation")
     print(f"live soak: gateway exit {rc}; {len(files)} recording files; raw frames recorded "
           f"{ {k: len(v) for k, v in raw.items()} }; sentences sent {sent}; bytes the ptys "
           f"refused {dropped_tx}")
@@ -280,6 +323,9 @@ def main() -> None:
                     help="minutes of the live soak (0: skip)")
     ap.add_argument("--sample-s", type=float, default=10.0,
                     help="live soak: seconds between samples")
+    ap.add_argument("--rotate-minutes", type=float, default=None,
+                    help="live soak: [record] rotate_minutes of the gateway (default: the "
+                         "config's, 60), e.g. 0.5 to see many rotations in minutes")
     ap.add_argument("--data-dir", type=Path, default=None,
                     help="where the replay input is made and kept (default: a temporary "
                          "directory, removed at the end)")
@@ -292,7 +338,7 @@ def main() -> None:
             with tempfile.TemporaryDirectory(prefix="bench_soak_") as d:
                 replay_soak(args.hours, Path(d))
     if args.live_minutes > 0:
-        live_soak(args.live_minutes, args.sample_s, args.keep)
+        live_soak(args.live_minutes, args.sample_s, args.keep, args.rotate_minutes)
 
 
 if __name__ == "__main__":
