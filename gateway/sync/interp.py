@@ -177,8 +177,11 @@ class History:
     ``capacity`` are kept (the oldest go first). The synchroniser appends and queries one sample
     at a time, hundreds of thousands of times an hour of data, so the storage is plain Python
     lists (a scalar append or bisection on them costs a fraction of a NumPy call) with a start
-    index that moves on expiry; the lists are compacted when the dead head grows past the
-    capacity. :attr:`t` and :meth:`x` give NumPy copies for the vectorised users.
+    index that moves on expiry; the lists are compacted when the dead head is longer than the
+    live part (and 1024 samples): amortised O(1) a sample, and the memory held stays within twice
+    what is live rather than up to ``capacity`` more (13 minutes of a 10 Hz gyro that a horizon
+    of minutes no longer needs). :attr:`t` and :meth:`x` give NumPy copies for the vectorised
+    users.
 
     Parameters
     ----------
@@ -243,7 +246,7 @@ class History:
         cut = t - self.horizon_s
         if tt[a] < cut:
             a = bisect.bisect_left(tt, cut, a)
-        if a > self.capacity:
+        if a > 1024 and 2 * a > len(tt):
             del tt[:a]
             for xs in self._x:
                 del xs[:a]

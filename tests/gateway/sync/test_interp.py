@@ -110,3 +110,12 @@ def test_history_is_bounded_and_rejects_out_of_order() -> None:
         g.append(0.1 * k, (k,))
     assert len(g) <= 21  # the horizon bounds it before the capacity does
     assert len(h._t) <= 2 * 300 + 1  # storage never grows
+    # and the storage follows the horizon, not the capacity: a 60 s history of a 10 Hz gyro
+    # (600 live samples) with room for 6600 keeps at most max(1024, live) dead ones
+    gyro = History(1, horizon_s=60.0, capacity=6600)
+    most = 0
+    for k in range(50_000):
+        gyro.append(0.1 * k, (k,))
+        most = max(most, len(gyro._t))
+    assert len(gyro) <= 601
+    assert most <= 1025 + 601
