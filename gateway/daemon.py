@@ -188,7 +188,7 @@ class Gateway:
                 "recording": st.recording, "file": str(st.current_path or ""),
                 "messages_written": st.messages_written, "bytes_written": st.bytes_written,
                 "dropped": st.dropped, "queue_depth": st.queue_depth,
-                "write_errors": st.write_errors, "files": len(st.files_written),
+                "write_errors": st.write_errors, "files": st.files_opened,
                 "last_error": st.last_error or "",
             }
         if self.outputs:
@@ -417,8 +417,9 @@ class Gateway:
                 await out.close()
             if self.recorder is not None:
                 await asyncio.get_running_loop().run_in_executor(None, self.recorder.close)
-                log.info("recording closed: %s", ", ".join(
-                    str(p) for p in self.recorder.stats.files_written))
+                st = self.recorder.stats
+                log.info("recording closed: %d files, the last %s", st.files_opened,
+                         st.files_written[-1] if st.files_written else "(none)")
             self.stopped.set()
 
 

@@ -82,7 +82,10 @@ class RecorderStats:
     Attributes
     ----------
     files_written : list of Path
-        Every file opened so far, in order, the current one included.
+        The files opened so far, in order, the current one included: the last
+        :data:`FILES_KEPT` of them (a daemon rotating hourly for years keeps a bounded list).
+    files_opened : int
+        How many files were opened in all (``len(files_written)`` until that bound).
     current_path : Path or None
         The open file, or None when not recording.
     messages_written : int
@@ -104,6 +107,7 @@ class RecorderStats:
     """
 
     files_written: list[Path] = field(default_factory=list)
+    files_opened: int = 0
     current_path: Path | None = None
     messages_written: int = 0
     bytes_written: int = 0
@@ -119,7 +123,7 @@ class RecorderStats:
         return {
             "recording": self.recording,
             "current_path": str(self.current_path) if self.current_path else None,
-            "files": len(self.files_written),
+            "files": self.files_opened,
             "messages_written": self.messages_written,
             "bytes_written": self.bytes_written,
             "dropped": self.dropped,
@@ -127,6 +131,10 @@ class RecorderStats:
             "write_errors": self.write_errors,
             "last_error": self.last_error,
         }
+
+
+#: How many of the latest file paths :attr:`RecorderStats.files_written` keeps.
+FILES_KEPT: Final = 1000
 
 
 def file_name(prefix: str, utc_ns: int, suffix: int = 0) -> str:
@@ -322,7 +330,8 @@ class Recorder:
 
         self._declared: dict[str, tuple[str, dict[str, str]]] = {}
         self._file: _File | None = None
-        self._files: list[Path] = []
+        self._files: deque[Path] = deque(maxlen=FILES_KEPT)
+        self._files_opened = 0
         self._closed_bytes = 0
         self._messages = 0
         self._write_errors = 0
@@ -478,6 +487,7 @@ class Recorder:
         f = self._file
         return RecorderStats(
             files_written=list(self._files),
+            files_opened=self._files_opened,
             current_path=f.path if f is not None else None,
             messages_written=self._messages,
             bytes_written=self._closed_bytes + (f.on_disk if f is not None else 0),
@@ -530,10 +540,12 @@ class Recorder:
             f.on_disk = stream.tell()
         except OSError:
             self._files.append(path)
+            self._files_opened += 1
             self._abandon(f)
             raise
         self._segment += 1
         self._files.append(path)
+        self._files_opened += 1
         self._file = f
 
     def _register(self, f: _File, topic: str, schema: str, metadata: dict[str, str]) -> None:

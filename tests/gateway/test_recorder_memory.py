@@ -52,9 +52,9 @@ def _fill_and_rotate(rec: Recorder, k: int) -> None:
     base = k * PER_FILE
     for i in range(base, base + PER_FILE, 20):
         rec.submit([tick(j) for j in range(i, i + 20)])
-    files = len(rec.stats.files_written)
+    files = rec.stats.files_opened
     rec.rotate()
-    _wait(lambda: len(rec.stats.files_written) > files and rec.stats.queue_depth == 0)
+    _wait(lambda: rec.stats.files_opened > files and rec.stats.queue_depth == 0)
 
 
 def _wait(cond: Callable[[], bool], timeout: float = 10.0) -> None:
@@ -140,3 +140,21 @@ def test_heap_trim_is_a_no_op_off_glibc(monkeypatch: pytest.MonkeyPatch) -> None
     assert recorder_mod._load_malloc_trim() is None
     monkeypatch.setattr(recorder_mod, "_MALLOC_TRIM", None)
     recorder_mod._trim_heap()  # nothing to call, nothing raised
+
+
+def test_the_list_of_files_is_bounded_and_the_count_is_not(tmp_path: Path,
+                                                           monkeypatch: pytest.MonkeyPatch) -> None:
+    # A daemon rotating hourly for a year opens 8760 files: it keeps the last FILES_KEPT paths.
+    monkeypatch.setattr(recorder_mod, "FILES_KEPT", 3)
+    rec = Recorder(tmp_path, rotate_bytes=None, rotate_s=None, chunk_size=1500, flush_s=0.05)
+    rec.start()
+    try:
+        for k in range(5):
+            _fill_and_rotate(rec, k)
+    finally:
+        rec.close()
+    st = rec.stats
+    on_disk = sorted(tmp_path.glob("*.mcap"))
+    assert len(on_disk) == st.files_opened == 6
+    assert st.files_written == on_disk[-3:]
+    assert st.as_dict()["files"] == 6
