@@ -12,10 +12,9 @@ from __future__ import annotations
 
 import gc
 import os
-import time
 import tracemalloc
 import weakref
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -24,6 +23,7 @@ import gateway.recorder as recorder_mod
 from gateway.mcapio import McapWriter, iter_messages
 from gateway.recorder import Recorder, _File
 from gateway.samples import Record
+from tests.gateway.test_recorder import wait_until
 
 T0 = 1_765_000_000_000_000_000
 PER_FILE = 600
@@ -54,15 +54,7 @@ def _fill_and_rotate(rec: Recorder, k: int) -> None:
         rec.submit([tick(j) for j in range(i, i + 20)])
     files = rec.stats.files_opened
     rec.rotate()
-    _wait(lambda: rec.stats.files_opened > files and rec.stats.queue_depth == 0)
-
-
-def _wait(cond: Callable[[], bool], timeout: float = 10.0) -> None:
-    end = time.monotonic() + timeout
-    while not cond():
-        if time.monotonic() > end:
-            raise AssertionError("timed out")
-        time.sleep(0.002)
+    wait_until(lambda: rec.stats.files_opened > files and rec.stats.queue_depth == 0, 10.0)
 
 
 def test_a_rotated_file_and_its_writer_are_freed_at_once_without_the_cyclic_gc(
