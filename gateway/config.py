@@ -14,14 +14,18 @@ import os
 import re
 import tomllib
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from drivers import DRIVERS
 from gateway.errors import ConfigError
 from gateway.tomlcheck import REQUIRED, Checker, join
 from gateway.tomlcheck import non_negative as _non_negative
 from gateway.tomlcheck import positive as _positive
+
+if TYPE_CHECKING:
+    from gateway.rao import RaoTable
 
 _NAME_RE = re.compile(r"^[a-z0-9_]+$")
 
@@ -55,8 +59,15 @@ class SensorConfig:
 
 @dataclass(frozen=True, slots=True)
 class VesselConfig:
+    """``[vessel]``. ``rao_ulen_m`` is WAMIT's length scale ULEN for a ``.4`` file,
+    ``rao_speed_index`` which speed of a ShipX ``.re1`` file; ``rao_table`` is the table as read
+    (and checked) while parsing, so that the estimator does not read the file a second time."""
+
     name: str = "vessel"
     rao: Path | None = None
+    rao_ulen_m: float = 1.0
+    rao_speed_index: int = 0
+    rao_table: RaoTable | None = field(default=None, compare=False, repr=False)
 
 
 @dataclass(frozen=True, slots=True)
@@ -224,16 +235,18 @@ def _check_can_interface(c: Checker, key: str, interface: str) -> None:
                           f"{', '.join(sorted(VALID_INTERFACES))}")
 
 
-def _check_rao(c: Checker, key: str, p: Path, for_estimator: bool) -> None:
-    """Parse the RAO file now, and with ``for_estimator`` (``sync.motion`` set) build the
+def _check_rao(c: Checker, v: VesselConfig, for_estimator: bool) -> RaoTable:
+    """Read the RAO file now, and with ``for_estimator`` (``sync.motion`` set) build the
     motion-RAO estimator on it: a bad file, or a table that parses but cannot serve the estimator
     (frequencies that do not reach into its band), must fail `gateway check-config` too, and
     `gateway run` with exit 2 naming the key, not with a traceback from the estimator."""
     from gateway.rao import load_rao  # numpy/scipy: only when a config names an RAO file
 
+    assert v.rao is not None
     try:
-        table = load_rao(p)
+        table = load_rao(v.rao, ulen_m=v.rao_ulen_m, speed_index=v.rao_speed_index)
     except ConfigError as e:
+        key = "vessel.rao_speed_index" if e.key == "speed_index" else "vessel.rao"
         raise c.fail(key, f"bad RAO file: {e}") from None
     if for_estimator:
         from gateway.estimators.motion_rao import MotionRaoEstimator
@@ -241,7 +254,9 @@ def _check_rao(c: Checker, key: str, p: Path, for_estimator: bool) -> None:
         try:
             MotionRaoEstimator(table)  # a few ms
         except ValueError as e:
-            raise c.fail(key, f"{p}: cannot serve the motion-RAO estimator: {e}") from None
+            raise c.fail("vessel.rao", f"{v.rao}: cannot serve the motion-RAO estimator: {e}"
+                         ) from None
+    return table
 
 
 def _readable_file(c: Checker, key: str, p: Path) -> Path:
@@ -283,10 +298,21 @@ def parse_config(text: str, path: str = "<string>", base: Path | None = None) ->
     c.unknown(raw, "", {"vessel", "sensors", "sync", "record", "status", "outputs"})
 
     v = c.table(raw.get("vessel", {}), "vessel")
-    c.unknown(v, "vessel", {"name", "rao"})
+    c.unknown(v, "vessel", {"name", "rao", "rao_ulen", "rao_speed_index"})
     rao_s = c.get(v, "vessel", "rao", str, None)
     rao = _readable_file(c, "vessel.rao", (base / rao_s)) if rao_s else None
-    vessel = VesselConfig(name=c.get(v, "vessel", "name", str, "vessel"), rao=rao)
+    # Format-specific reading options: an error where they do not apply (a ULEN given for a
+    # CSV file would otherwise be silently ignored, and the rotations wrong by that factor).
+    fmt = rao.suffix.lower() if rao is not None else ""
+    for key, suffix, what in (("rao_ulen", ".4", "WAMIT .4"),
+                              ("rao_speed_index", ".re1", "ShipX .re1")):
+        if key in v and fmt != suffix:
+            raise c.fail(f"vessel.{key}", f"applies to {what} RAO files only"
+                         + (f", not {rao.name}" if rao is not None else " (no vessel.rao)"))
+    vessel = VesselConfig(
+        name=c.get(v, "vessel", "name", str, "vessel"), rao=rao,
+        rao_ulen_m=c.get(v, "vessel", "rao_ulen", float, 1.0, _positive),
+        rao_speed_index=c.get(v, "vessel", "rao_speed_index", int, 0, _non_negative))
 
     sensors_raw = raw.get("sensors", [])
     if not isinstance(sensors_raw, list):
@@ -337,7 +363,7 @@ def parse_config(text: str, path: str = "<string>", base: Path | None = None) ->
     )
 
     if rao is not None:
-        _check_rao(c, "vessel.rao", rao, for_estimator=sync.motion is not None)
+        vessel = replace(vessel, rao_table=_check_rao(c, vessel, sync.motion is not None))
 
     r = c.table(raw.get("record", {}), "record")
     c.unknown(r, "record", {"dir", "enabled", "prefix", "rotate_size_mb", "rotate_minutes",

@@ -132,7 +132,10 @@ class SyncProcessor:
             from gateway.estimators.motion_rao import MotionRaoEstimator
             from gateway.rao import load_rao
 
-            self.motion_rao = MotionRaoEstimator(load_rao(cfg.vessel.rao))
+            v = cfg.vessel  # the table parse_config read, else (a config built by hand) read now
+            table = v.rao_table if v.rao_table is not None else load_rao(
+                cfg.vessel.rao, ulen_m=v.rao_ulen_m, speed_index=v.rao_speed_index)
+            self.motion_rao = MotionRaoEstimator(table)
             self._motion_feed = _HeldFeed(self.motion_rao.publish_period_ns)
         self._speed = math.inf  # unknown until the first velocity epoch: not fed
         self.gps_velocity = None

@@ -671,9 +671,9 @@ def load_rao(path: str | Path, *, ulen_m: float = 1.0, speed_index: int = 0) -> 
     ----------
     path : str or Path
     ulen_m : float
-        WAMIT's length scale (``vessel.rao_ulen``), for ``.4`` files.
+        WAMIT's length scale (config ``vessel.rao_ulen``), for ``.4`` files.
     speed_index : int
-        Which speed of a ShipX file (``vessel.rao_speed_index``).
+        Which speed of a ShipX file (config ``vessel.rao_speed_index``).
 
     Raises
     ------

@@ -6,6 +6,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from gateway.config import describe, load_config, parse_config
@@ -159,3 +160,68 @@ def test_sync_sigmas_reach_the_synchroniser(tmp_path: Path) -> None:
     assert p.delay.window_s == 600.0
     e = _err(text.replace("delay_window = 600", "delay_window = 10"), tmp_path)
     assert e.key == "sync.delay_window" and "60 s" in e.reason
+
+
+def _corpus_file(name: str) -> Path:
+    """A file of the shared corpus (``../shared/corpus``, or ``$GATEWAY_CORPUS``)."""
+    import os
+
+    env = os.environ.get("GATEWAY_CORPUS")
+    root = Path(env) if env else Path(__file__).resolve().parents[2] / ".." / "shared" / "corpus"
+    p = root / name
+    if not p.is_file():
+        pytest.skip(f"corpus file {p} absent (set GATEWAY_CORPUS to the shared corpus folder)")
+    return p.resolve()
+
+
+def _with_rao(tmp_path: Path, rao: Path, extra: str = "", motion: bool = True) -> str:
+    text = GOOD.replace('[vessel]\nname = "Test"',
+                        f'[vessel]\nname = "Test"\nrao = "{rao}"\n{extra}')
+    if motion:  # the motion-RAO estimator is built on the table: the config names an MRU
+        text = text.replace('[sync]\n', '[sync]\nmotion = "gyro"\n')
+    return text
+
+
+def test_rao_reading_options_reach_the_estimator_and_the_file_is_read_once(
+        tmp_path: Path) -> None:
+    from gateway.processing import SyncProcessor
+    from gateway.rao import read_shipx_re1, read_wamit_4
+
+    wamit = _corpus_file("mss/fpso.4")  # MSS toolbox (see the corpus README)
+    (tmp_path / "fpso.4").write_bytes(wamit.read_bytes())
+    cfg = parse_config(_with_rao(tmp_path, tmp_path / "fpso.4", "rao_ulen = 10.0"),
+                       str(tmp_path / "cfg.toml"))
+    t1 = read_wamit_4(wamit)
+    assert cfg.vessel.rao_ulen_m == 10.0 and cfg.vessel.rao_table is not None
+    np.testing.assert_allclose(cfg.vessel.rao_table.pitch, t1.pitch / 10)  # rotations / ULEN
+    np.testing.assert_allclose(cfg.vessel.rao_table.heave, t1.heave)
+    (tmp_path / "fpso.4").unlink()  # the estimator gets the table parse_config read
+    p = SyncProcessor(cfg)
+    assert p.motion_rao is not None and p.motion_rao.rao is cfg.vessel.rao_table
+
+    shipx = _corpus_file("mss/s175.re1")
+    # (no [sync] motion: the estimator would warn that this table is not for zero speed)
+    cfg = parse_config(_with_rao(tmp_path, shipx, "rao_speed_index = 4", motion=False),
+                       str(tmp_path / "cfg.toml"))
+    assert cfg.vessel.rao_table is not None
+    np.testing.assert_allclose(cfg.vessel.rao_table.heave,
+                               read_shipx_re1(shipx, speed_index=4).heave)
+
+
+def test_rao_reading_option_mistakes_name_their_key(tmp_path: Path) -> None:
+    wamit, shipx = _corpus_file("mss/fpso.4"), _corpus_file("mss/s175.re1")
+    csv = Path(__file__).resolve().parents[2] / "config" / "rao" / "research_vessel_30m.csv"
+    cases = [
+        (csv, "rao_ulen = 30.0", "vessel.rao_ulen", "applies to WAMIT .4 RAO files only"),
+        (shipx, "rao_ulen = 30.0", "vessel.rao_ulen", "not s175.re1"),
+        (wamit, "rao_speed_index = 1", "vessel.rao_speed_index", "ShipX .re1 RAO files only"),
+        (wamit, "rao_ulen = 0.0", "vessel.rao_ulen", "must be greater than 0"),
+        (wamit, 'rao_ulen = "30"', "vessel.rao_ulen", "must be"),
+        (shipx, "rao_speed_index = 5", "vessel.rao_speed_index", "out of range"),
+        (shipx, "rao_speed_index = -1", "vessel.rao_speed_index", ""),
+    ]
+    for rao, extra, key, reason in cases:
+        e = _err(_with_rao(tmp_path, rao, extra, motion=False), tmp_path)
+        assert (e.key, reason in e.reason) == (key, True), (extra, str(e))
+    e = _err(GOOD.replace('name = "Test"', 'name = "Test"\nrao_ulen = 2.0'), tmp_path)
+    assert e.key == "vessel.rao_ulen" and "no vessel.rao" in e.reason
