@@ -470,10 +470,19 @@ def load_config(path: str | os.PathLike[str]) -> GatewayConfig:
     return parse_config(text, str(p))
 
 
+def _rao_source(v: VesselConfig) -> str:
+    """What the reader took from the RAO file (speed, ULEN, mirroring), as it says it."""
+    src: str = getattr(v.rao_table, "source", "")
+    if src.startswith(str(v.rao)):
+        src = src[len(str(v.rao)):]
+    return f" {src.strip()}" if src.strip() else ""
+
+
 def describe(cfg: GatewayConfig) -> str:
     """What ``gateway check-config`` prints: the sensors, their topics and the recorder."""
     lines = [f"config {cfg.path}: OK", f"vessel: {cfg.vessel.name}"
-             + (f" (RAO {cfg.vessel.rao})" if cfg.vessel.rao else " (no RAO file)")]
+             + (f" (RAO {cfg.vessel.rao}{_rao_source(cfg.vessel)})" if cfg.vessel.rao
+                else " (no RAO file)")]
     for s in cfg.sensors:
         where = s.port if s.port else ", ".join(f"{k}={v}" for k, v in s.options.items())
         extra = f" @ {s.baudrate} Bd" if s.transport == "stream" and "://" not in (s.port or "") \

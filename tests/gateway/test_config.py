@@ -193,6 +193,7 @@ def test_rao_reading_options_reach_the_estimator_and_the_file_is_read_once(
                        str(tmp_path / "cfg.toml"))
     t1 = read_wamit_4(wamit)
     assert cfg.vessel.rao_ulen_m == 10.0 and cfg.vessel.rao_table is not None
+    assert "(WAMIT .4, ULEN 10 m)" in describe(cfg)  # check-config says how it was read
     np.testing.assert_allclose(cfg.vessel.rao_table.pitch, t1.pitch / 10)  # rotations / ULEN
     np.testing.assert_allclose(cfg.vessel.rao_table.heave, t1.heave)
     (tmp_path / "fpso.4").unlink()  # the estimator gets the table parse_config read
