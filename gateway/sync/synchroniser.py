@@ -483,8 +483,9 @@ class Synchroniser:
         rot_accel = (rot - rot_prev) / p.rot_accel_span_s if math.isfinite(rot_prev) else 0.0
 
         roll = pitch = droll = dpitch = math.nan
+        # the epoch on the MRU's time line (an MRU that is also the compass shares its delay)
+        ta = e.t_s + (d if self.motion_sensor == self.heading_sensor else 0.0)
         if self.motion_sensor is not None:
-            ta = e.t_s + (d if self.motion_sensor == self.heading_sensor else 0.0)
             roll = self._att.interp(ta, 0, p.max_gap_s)
             pitch = self._att.interp(ta, 1, p.max_gap_s)
             if self._live(self._rates):
@@ -516,7 +517,6 @@ class Synchroniser:
             # an MRU that sends no rates it already waits for the attitude after the epoch (and
             # heave comes with it); with one that sends rates, the slope may lack its later
             # half and is then NaN (waiting would make the output depend on delivery timing)
-            ta = e.t_s + (d if self.motion_sensor == self.heading_sensor else 0.0)
             w = self._heave.slope(ta, p.rate_half_window_s)
             wsrc = "heave_rate" if math.isfinite(w) else ""
         out.append(BodyVelocity(e.t_ns, u, v, su, sv, psi, rot, d, full, w, wsrc))
