@@ -611,6 +611,34 @@ def test_caught_up_batches_go_to_the_open_chunk_at_once_and_nothing_overtakes_th
     assert numbers(st.files_written) == list(range(total))
 
 
+class _DrowsyEvent(threading.Event):
+    """The writer thread's wake-up event, whose every wait starts with a short sleep."""
+
+    def wait(self, timeout: float | None = None) -> bool:
+        time.sleep(0.002)
+        return super().wait(timeout)
+
+
+def test_a_drain_cut_short_by_the_flush_timer_lets_no_batch_overtake_the_queue(
+        tmp_path: Path) -> None:
+    # The writer leaves its drain for the flush timer with batches still queued (a flush
+    # interval shorter than a disk write): it must not let submit() add in place again until
+    # the queue is empty, or a later batch lands before the queued ones.
+    rec = _SlowRecorder(tmp_path, chunk_size=1500, flush_s=0.001, queue_size=10**6)
+    rec.disk_delay_s = 0.002
+    rec._wake = _DrowsyEvent()  # the writer descheduled between two turns: submit() runs then
+    rec.start()
+    total = 0
+    for _k in range(600):
+        rec.submit([tick(total + j, t=T0) for j in range(7)])
+        total += 7
+        time.sleep(0.0003)  # a steady stream: batches arrive while the writer is between turns
+    rec.close()
+    st = rec.stats
+    assert st.dropped == 0 and st.messages_written == total
+    assert numbers(st.files_written) == list(range(total))
+
+
 def test_close_is_idempotent_and_submit_after_close_is_counted(tmp_path: Path) -> None:
     rec = Recorder(tmp_path)
     rec.start()
