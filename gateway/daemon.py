@@ -406,10 +406,11 @@ class Gateway:
         finally:
             self.notifier.stopping("closing the recording")
             for task in tasks:
-                if not task.done() and task is not processing:
+                # The processing loop ends by itself within a tick once ``stop`` is set, having
+                # processed the samples that arrived last (an estimator update under way cannot
+                # be cancelled anyway); cancelled only when run() itself was (stop not set).
+                if not task.done() and (task is not processing or not stop.is_set()):
                     task.cancel()
-            # The processing loop ends by itself within a tick, having processed the samples
-            # that arrived last (an estimator update under way cannot be cancelled anyway).
             await asyncio.gather(*tasks, return_exceptions=True)
             self.publish_status()  # the final counters land in the file
             self.log_status(self.status())

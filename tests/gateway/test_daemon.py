@@ -56,3 +56,32 @@ def test_samples_that_arrive_just_before_stop_are_still_processed(tmp_path: Path
     assert gw._proc_queue is not None and len(gw._proc_queue) == 0
     assert proc.headings.at(t_late_utc) == pytest.approx(77.0, abs=1e-9)
     assert gw.samples.stats()["processors"]["dropped"] == 0
+
+
+def test_a_cancelled_run_still_ends_and_closes_its_recording(tmp_path: Path) -> None:
+    # run() cancelled from outside (stop never set): the processing loop, which run() leaves to
+    # end by itself at a stop, must be cancelled too, or run() would wait for it for ever.
+    async def main() -> Gateway:
+        talker = Talker(tmp_path)
+        talker.open()
+        text = "\n".join(
+            f'[[sensors]]\nname = "{n}"\ndriver = "nmea0183"\nport = "{tmp_path / n}"\n'
+            for n in ("gyro", "gps", "mru"))
+        text += ('\n[sync]\nheading = "gyro"\nvelocity = "gps"\nmotion = "mru"\n'
+                 f'[record]\ndir = "{tmp_path / "rec"}"\n')
+        gw = Gateway(parse_config(text, str(tmp_path / "g.toml")))
+        stop = asyncio.Event()
+        talking = asyncio.create_task(talker.run(stop))
+        running = asyncio.create_task(gw.run(stop))
+        await asyncio.sleep(1.0)
+        running.cancel()
+        done, _ = await asyncio.wait({running}, timeout=10.0)
+        stop.set()
+        await talking
+        talker.close()
+        assert done == {running}, "run() did not end after its cancellation"
+        return gw
+
+    gw = asyncio.run(main())
+    assert gw.stopped.is_set()
+    assert gw.recorder is not None and not gw.recorder.stats.recording
