@@ -54,7 +54,7 @@ def test_samples_that_arrive_just_before_stop_are_still_processed(tmp_path: Path
     (proc,) = gw.processors
     assert isinstance(proc, SyncProcessor)
     assert gw._proc_queue is not None and len(gw._proc_queue) == 0
-    assert proc.headings.at(t_late_utc) == pytest.approx(77.0, abs=1e-9)
+    assert proc.headings.at(t_late_utc) == pytest.approx(77.0, abs=1e-6)  # unwrapped sums
     assert gw.samples.stats()["processors"]["dropped"] == 0
 
 
