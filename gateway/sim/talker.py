@@ -102,6 +102,13 @@ class Talker:
     def paths(self) -> dict[str, Path]:
         return {n: p.link for n, p in self.ports.items()}
 
+    def sensors_config(self, latency_s: float | None = None) -> str:
+        """The ``[[sensors]]`` tables (TOML) of a gateway reading the three ports: ``nmea0183``
+        sensors named like the devices, with ``latency`` when given."""
+        extra = "" if latency_s is None else f"latency = {latency_s!r}\n"
+        return "\n".join(f'[[sensors]]\nname = "{n}"\ndriver = "nmea0183"\nport = "{link}"\n{extra}'
+                         for n, link in self.paths().items())
+
     def open(self) -> None:
         for p in self.ports.values():
             p.plug()

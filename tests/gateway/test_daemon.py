@@ -19,16 +19,19 @@ from gateway.samples import Sample
 from gateway.sim.talker import Talker
 
 
+def _talker_and_gateway(tmp_path: Path) -> tuple[Talker, Gateway]:
+    """The talker's three devices, open, and a gateway reading them with ``[sync]``."""
+    talker = Talker(tmp_path)
+    talker.open()
+    text = talker.sensors_config() + (
+        '\n[sync]\nheading = "gyro"\nvelocity = "gps"\nmotion = "mru"\n'
+        f'[record]\ndir = "{tmp_path / "rec"}"\n')
+    return talker, Gateway(parse_config(text, str(tmp_path / "g.toml")))
+
+
 def test_samples_that_arrive_just_before_stop_are_still_processed(tmp_path: Path) -> None:
     async def main() -> tuple[Gateway, int]:
-        talker = Talker(tmp_path)
-        talker.open()
-        text = "\n".join(
-            f'[[sensors]]\nname = "{n}"\ndriver = "nmea0183"\nport = "{tmp_path / n}"\n'
-            for n in ("gyro", "gps", "mru"))
-        text += ('\n[sync]\nheading = "gyro"\nvelocity = "gps"\nmotion = "mru"\n'
-                 f'[record]\ndir = "{tmp_path / "rec"}"\n')
-        gw = Gateway(parse_config(text, str(tmp_path / "g.toml")))
+        talker, gw = _talker_and_gateway(tmp_path)
         stop = asyncio.Event()
         task = asyncio.create_task(talker.run(stop))
         loop = asyncio.get_running_loop()
@@ -62,14 +65,7 @@ def test_a_cancelled_run_still_ends_and_closes_its_recording(tmp_path: Path) -> 
     # run() cancelled from outside (stop never set): the processing loop, which run() leaves to
     # end by itself at a stop, must be cancelled too, or run() would wait for it for ever.
     async def main() -> Gateway:
-        talker = Talker(tmp_path)
-        talker.open()
-        text = "\n".join(
-            f'[[sensors]]\nname = "{n}"\ndriver = "nmea0183"\nport = "{tmp_path / n}"\n'
-            for n in ("gyro", "gps", "mru"))
-        text += ('\n[sync]\nheading = "gyro"\nvelocity = "gps"\nmotion = "mru"\n'
-                 f'[record]\ndir = "{tmp_path / "rec"}"\n')
-        gw = Gateway(parse_config(text, str(tmp_path / "g.toml")))
+        talker, gw = _talker_and_gateway(tmp_path)
         stop = asyncio.Event()
         talking = asyncio.create_task(talker.run(stop))
         running = asyncio.create_task(gw.run(stop))

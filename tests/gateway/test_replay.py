@@ -29,9 +29,7 @@ def live_recording(tmp_path_factory: pytest.TempPathFactory) -> Path:
     async def main() -> Path:
         talker = Talker(d)
         talker.open()
-        text = "\n".join(
-            f'[[sensors]]\nname = "{n}"\ndriver = "nmea0183"\nport = "{d / n}"\nlatency = 0.02\n'
-            for n in ("gyro", "gps", "mru"))
+        text = talker.sensors_config(latency_s=0.02)
         text += f'\n[record]\ndir = "{d / "rec"}"\nflush_interval = 0.1\n'  # many chunks
         gw = Gateway(parse_config(text, str(d / "g.toml")))
         stop = asyncio.Event()
