@@ -472,10 +472,9 @@ def load_config(path: str | os.PathLike[str]) -> GatewayConfig:
 
 def _rao_source(v: VesselConfig) -> str:
     """What the reader took from the RAO file (speed, ULEN, mirroring), as it says it."""
-    src: str = getattr(v.rao_table, "source", "")
-    if src.startswith(str(v.rao)):
-        src = src[len(str(v.rao)):]
-    return f" {src.strip()}" if src.strip() else ""
+    src = v.rao_table.source if v.rao_table is not None else ""
+    src = src.removeprefix(str(v.rao)).strip()  # the path is printed already
+    return f" {src}" if src else ""
 
 
 def describe(cfg: GatewayConfig) -> str:
