@@ -519,6 +519,8 @@ class Recorder:
             except FileExistsError:
                 suffix += 1  # two files within the same millisecond
         f = _File(path, stream, start, self.chunk_size, self)
+        self._files.append(path)  # created: listed and counted, whether its header lands or not
+        self._files_opened += 1
         try:
             f.writer.start(library=f"ship-sensor-gateway/{__version__}")
             f.writer.add_metadata(
@@ -539,13 +541,9 @@ class Recorder:
             f.writer.flush()
             f.on_disk = stream.tell()
         except OSError:
-            self._files.append(path)
-            self._files_opened += 1
             self._abandon(f)
             raise
         self._segment += 1
-        self._files.append(path)
-        self._files_opened += 1
         self._file = f
 
     def _register(self, f: _File, topic: str, schema: str, metadata: dict[str, str]) -> None:
