@@ -26,17 +26,14 @@ from __future__ import annotations
 
 import itertools
 import math
-import os
 from collections import Counter, defaultdict
-from pathlib import Path
 
 import pytest
 
 from drivers.base import DeviceTime, Heading, Motion, Payload, Position, Velocity, WaterSpeed
 from drivers.nmea2000 import FAST_PGNS, Nmea2000Driver, make_id, split_fast_packet
+from tests.corpus import CORPUS
 
-CORPUS = Path(os.environ.get("GATEWAY_CORPUS")
-              or Path(__file__).resolve().parents[2].parent / "shared" / "corpus")
 CANBOAT = CORPUS / "canboat"
 
 pytestmark = pytest.mark.skipif(

@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import itertools
 import json
-import os
 import sys
 from pathlib import Path
 
@@ -31,9 +30,8 @@ from hypothesis import strategies as st
 
 from drivers.base import Counters, DeviceTime, Frame, Heading, Motion, Payload, Position, Velocity
 from drivers.nmea0183 import make_driver
+from tests.corpus import CORPUS
 
-CORPUS = Path(os.environ.get("GATEWAY_CORPUS")
-              or Path(__file__).resolve().parents[2].parent / "shared" / "corpus")
 GPSD = CORPUS / "gpsd"
 GOLDEN = Path(__file__).resolve().parent / "golden"
 LOGS = ["hemi.log", "pypilot.log", "rst39.log", "saab-r4.log"]

@@ -11,6 +11,7 @@ import pytest
 
 from gateway.config import describe, load_config, parse_config
 from gateway.errors import ConfigError
+from tests.corpus import corpus_file
 
 GOOD = """
 [vessel]
@@ -162,18 +163,6 @@ def test_sync_sigmas_reach_the_synchroniser(tmp_path: Path) -> None:
     assert e.key == "sync.delay_window" and "60 s" in e.reason
 
 
-def _corpus_file(name: str) -> Path:
-    """A file of the shared corpus (``../shared/corpus``, or ``$GATEWAY_CORPUS``)."""
-    import os
-
-    env = os.environ.get("GATEWAY_CORPUS")
-    root = Path(env) if env else Path(__file__).resolve().parents[2] / ".." / "shared" / "corpus"
-    p = root / name
-    if not p.is_file():
-        pytest.skip(f"corpus file {p} absent (set GATEWAY_CORPUS to the shared corpus folder)")
-    return p.resolve()
-
-
 def _with_rao(tmp_path: Path, rao: Path, extra: str = "", motion: bool = True) -> str:
     text = GOOD.replace('[vessel]\nname = "Test"',
                         f'[vessel]\nname = "Test"\nrao = "{rao}"\n{extra}')
@@ -187,7 +176,7 @@ def test_rao_reading_options_reach_the_estimator_and_the_file_is_read_once(
     from gateway.processing import SyncProcessor
     from gateway.rao import read_shipx_re1, read_wamit_4
 
-    wamit = _corpus_file("mss/fpso.4")  # MSS toolbox (see the corpus README)
+    wamit = corpus_file("mss/fpso.4")  # MSS toolbox (see the corpus README)
     (tmp_path / "fpso.4").write_bytes(wamit.read_bytes())
     cfg = parse_config(_with_rao(tmp_path, tmp_path / "fpso.4", "rao_ulen = 10.0"),
                        str(tmp_path / "cfg.toml"))
@@ -200,7 +189,7 @@ def test_rao_reading_options_reach_the_estimator_and_the_file_is_read_once(
     p = SyncProcessor(cfg)
     assert p.motion_rao is not None and p.motion_rao.rao is cfg.vessel.rao_table
 
-    shipx = _corpus_file("mss/s175.re1")
+    shipx = corpus_file("mss/s175.re1")
     # (no [sync] motion: the estimator would warn that this table is not for zero speed)
     cfg = parse_config(_with_rao(tmp_path, shipx, "rao_speed_index = 4", motion=False),
                        str(tmp_path / "cfg.toml"))
@@ -210,7 +199,7 @@ def test_rao_reading_options_reach_the_estimator_and_the_file_is_read_once(
 
 
 def test_rao_reading_option_mistakes_name_their_key(tmp_path: Path) -> None:
-    wamit, shipx = _corpus_file("mss/fpso.4"), _corpus_file("mss/s175.re1")
+    wamit, shipx = corpus_file("mss/fpso.4"), corpus_file("mss/s175.re1")
     csv = Path(__file__).resolve().parents[2] / "config" / "rao" / "research_vessel_30m.csv"
     cases = [
         (csv, "rao_ulen = 30.0", "vessel.rao_ulen", "applies to WAMIT .4 RAO files only"),

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 from collections import Counter
 from pathlib import Path
 
@@ -20,9 +19,7 @@ from gateway.importer import (
 )
 from gateway.mcapio import iter_messages, read_file_metadata
 from gateway.sim.ports import nmea_sentence
-
-CORPUS = Path(os.environ.get("GATEWAY_CORPUS")
-              or Path(__file__).resolve().parents[2].parent / "shared" / "corpus")
+from tests.corpus import CORPUS
 
 CONFIG = """
 [[sensors]]

@@ -5,7 +5,6 @@ checked on the long-wave limits of real files (heave -> -1, pitch / k -> -i cos 
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Callable
 from pathlib import Path
 
@@ -22,21 +21,11 @@ from gateway.rao import (
     read_wamit_4,
     write_rao_csv,
 )
+from tests.corpus import corpus_file
 
 G = 9.81
 
 
-def _corpus() -> Path:
-    env = os.environ.get("GATEWAY_CORPUS")
-    root = Path(env) if env else Path(__file__).resolve().parents[2] / ".." / "shared" / "corpus"
-    return root.resolve()
-
-
-def _corpus_file(name: str) -> Path:
-    p = _corpus() / name
-    if not p.is_file():
-        pytest.skip(f"corpus file {p} absent (set GATEWAY_CORPUS to the shared corpus folder)")
-    return p
 
 
 # ---------------------------------------------------------------------------------------------
@@ -332,7 +321,7 @@ def _long_wave(t: RaoTable) -> tuple[float, dict[str, np.ndarray]]:
 
 
 def test_shipx_re1_long_wave_limits() -> None:
-    t = read_shipx_re1(_corpus_file("mss/s175.re1"))
+    t = read_shipx_re1(corpus_file("mss/s175.re1"))
     assert t.speed_m_s == 0.0
     assert t.beta_deg[0] == -180 and t.beta_deg[-1] == 180 and t.beta_deg.size == 37
     _, lw = _long_wave(t)
@@ -352,7 +341,7 @@ def test_shipx_re1_long_wave_limits() -> None:
 
 
 def test_shipx_re1_speeds_and_errors(tmp_path: Path) -> None:
-    path = _corpus_file("mss/s175.re1")
+    path = corpus_file("mss/s175.re1")
     t4 = read_shipx_re1(path, speed_index=4)
     assert t4.speed_m_s > 0 and f"{t4.speed_m_s:g}" in t4.source
     # at speed the long-wave limits are the same
@@ -373,7 +362,7 @@ def test_shipx_re1_speeds_and_errors(tmp_path: Path) -> None:
 
 
 def test_wamit_4_long_wave_limits() -> None:
-    t = read_wamit_4(_corpus_file("mss/fpso.4"))
+    t = read_wamit_4(corpus_file("mss/fpso.4"))
     assert t.beta_deg[0] == -180 and t.beta_deg[-1] == 180
     _, lw = _long_wave(t)
     b = t.beta_deg
@@ -385,7 +374,7 @@ def test_wamit_4_long_wave_limits() -> None:
 
 
 def test_wamit_4_ulen_scales_rotations_only() -> None:
-    path = _corpus_file("mss/fpso.4")
+    path = corpus_file("mss/fpso.4")
     t1 = read_wamit_4(path)
     t10 = read_wamit_4(path, ulen_m=10.0)
     np.testing.assert_allclose(t10.heave, t1.heave)
