@@ -765,7 +765,8 @@ class _Components:
         gtab = np.stack([amp[:, None] * vessel.rao.at_omega(d, omega) for d in DOFS], axis=-1)
         lag = 1.0 / (1.0 + 1j * omega * vessel.horizontal_lag_s)
         th = np.radians(c.dir_to_deg)
-        vel = np.stack([lag * omega * amp * np.cos(th), lag * omega * amp * np.sin(th)], axis=-1)
+        vel = np.stack([lag * omega * amp * np.cos(th), lag * omega * amp * np.sin(th)], axis=-1,
+                       dtype=np.complex128)
         return cls(omega, c.k_north, c.k_east, amp, c.phase_rad, c.dir_to_deg, vessel.rao, bext,
                    gtab, vel)
 

@@ -224,7 +224,7 @@ def heave_to_reference(heave_m: ArrayLike, roll_deg: ArrayLike, pitch_deg: Array
     x, y, z = _lever(lever_arm)
     ph, th = np.radians(_f(roll_deg)), np.radians(_f(pitch_deg))
     rz = -np.sin(th) * x + np.cos(th) * np.sin(ph) * y + np.cos(th) * np.cos(ph) * z
-    return _f(heave_m) - (rz - z)
+    return np.asarray(_f(heave_m) - (rz - z), dtype=np.float64)
 
 
 def heave_to_reference_scalar(heave_m: float, roll_deg: float, pitch_deg: float,
