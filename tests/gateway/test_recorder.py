@@ -431,7 +431,8 @@ def test_sigkill_loses_at_most_the_last_second(tmp_path: Path) -> None:
             proc.kill()
     reader.join(5)
     assert proc.returncode == -signal.SIGKILL
-    submitted = [(int(a), float(b)) for a, b in (ln.split() for ln in lines if ln.strip())]
+    # Only whole lines: the kill can cut the child's last line anywhere ("1234 176500" parses).
+    submitted = [(int(a), float(b)) for a, b in (ln.split() for ln in lines if ln.endswith("\n"))]
     assert len(submitted) > 150  # ~100 msg/s for ~2 s
     must_have = {n for n, t in submitted if t <= t_kill - 1.0}
     [path] = list(tmp_path.glob("*.mcap"))

@@ -54,7 +54,16 @@ def _fill_and_rotate(rec: Recorder, k: int) -> None:
         rec.submit([tick(j) for j in range(i, i + 20)])
     files = rec.stats.files_opened
     rec.rotate()
-    wait_until(lambda: rec.stats.files_opened > files and rec.stats.queue_depth == 0, 10.0)
+
+    def turn_ended() -> bool:
+        # A new file is counted while the writer thread is still inside the turn that rotated,
+        # its frames holding the old file; it hands the new one to submit() (``inline``) only
+        # at the end of that turn. Asserting before then fails on a loaded machine.
+        f = rec._file
+        return (rec.stats.files_opened > files and rec.stats.queue_depth == 0
+                and f is not None and f.inline)
+
+    wait_until(turn_ended, 10.0)
 
 
 def test_a_rotated_file_and_its_writer_are_freed_at_once_without_the_cyclic_gc(
