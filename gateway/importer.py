@@ -31,8 +31,13 @@ Formats, detected per file from its first lines:
     the same way and counted as ``assumed_fast``. PGNs beyond 18 bits (canboat's own, e.g. Actisense
     gateway status 262400) are not CAN messages and are skipped. For CAN sensors.
 
-Lines that do not parse are counted and the first few reported with their line numbers; they are
-never fatal. Several logs are merged in time order.
+Lines that do not parse, lines longer than :data:`MAX_LINE_BYTES` (read with that limit, so a
+file without line ends costs no memory) and lines whose time lies outside 1980..2100 UTC (a clock
+that was never set, a corrupt stamp; MCAP times are u64 ns) are counted per log and per reason,
+the first few reported with their line numbers, and recorded as a ``gateway.import`` metadata
+entry and an ``import_bad_lines`` event; they are never fatal. Several logs are merged in time
+order. The output is written as ``OUT.part`` and renamed at the end; any failure or interruption
+(an exception, Ctrl-C, SIGTERM) removes the ``.part``.
 """
 
 from __future__ import annotations
@@ -42,11 +47,14 @@ import heapq
 import json
 import os
 import re
+import signal
 import sys
+import threading
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from datetime import date
 from pathlib import Path
+from types import FrameType
 from typing import IO, Any
 
 from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, Writer
@@ -84,9 +92,19 @@ FORMATS: Mapping[str, str] = {"openrvdas": "stream", "candump": "can", "canboat"
 MAX_EXAMPLES = 5
 #: Lines looked at to tell a file's format.
 _DETECT_LINES = 200
+#: Longest line read (a canboat FAST line of the longest ISO transport message is ~5.5 kB).
+MAX_LINE_BYTES = 65_536
+#: Distinct reasons counted per file (the reasons are a fixed set; this only bounds a surprise).
+_MAX_REASONS = 32
 
 _EPOCH_ORDINAL = date(1970, 1, 1).toordinal()
 _NS_PER_DAY = 86_400 * 1_000_000_000
+#: Times accepted, UTC ns: [1980-01-01, 2100-01-01). Earlier is a clock that was never set (or
+#: before GPS time began), later is a corrupt stamp; both fit well inside MCAP's u64 ns.
+MIN_UTC_NS = (date(1980, 1, 1).toordinal() - _EPOCH_ORDINAL) * _NS_PER_DAY
+MAX_UTC_NS = (date(2100, 1, 1).toordinal() - _EPOCH_ORDINAL) * _NS_PER_DAY
+TIME_RANGE = "time outside 1980..2100 UTC"
+LONG_LINE = f"line longer than {MAX_LINE_BYTES} bytes"
 
 
 class ImportUsageError(GatewayError):
@@ -103,8 +121,12 @@ _ISO = (rb"(\d{4})-(\d{2})-(\d{2})[T ](\d{2}):(\d{2}):(\d{2})(?:\.(\d{1,9})\d*)?
 _RE_OPENRVDAS = re.compile(rb"^" + _ISO + rb"[ \t]+(\S.*?)\r?$")
 _RE_CANBOAT = re.compile(
     rb"^(\d{4})-(\d{2})-(\d{2})[-T ](\d{2}):(\d{2}):(\d{2})(?:\.(\d{1,9})\d*)?(Z)?,"
-    rb"(\d+),(\d+),(\d+),(\d+),(\d+),([0-9A-Fa-f,]*?)\s*$")
+    rb"(\d{1,9}),(\d{1,9}),(\d{1,9}),(\d{1,9}),(\d{1,9}),([0-9A-Fa-f,]*?)\s*$")
 _RE_CANDUMP = re.compile(rb"^\((\d+)(?:\.(\d{1,9})\d*)?\)[ \t]+(\S+)[ \t]+([0-9A-Fa-f]+)#(\S*)")
+
+
+def _plausible(t: int) -> bool:
+    return MIN_UTC_NS <= t < MAX_UTC_NS
 
 
 def _utc_ns(m: re.Match[bytes], tz: bytes | None) -> int:
@@ -142,7 +164,8 @@ class FileReport:
     records : int
         Chunks or CAN frames handed to the pipeline.
     bad : int
-        Lines that did not parse; ``examples`` holds the first few as (line number, reason, text).
+        Lines that did not parse or carry an implausible time; ``bad_reasons`` counts them by
+        reason, ``examples`` holds the first few as (line number, reason, text).
     skipped : dict
         Lines that parsed but carry nothing the sensor can use, by reason.
     first_utc_ns, last_utc_ns : int or None
@@ -158,15 +181,21 @@ class FileReport:
     records: int = 0
     bad: int = 0
     examples: list[tuple[int, str, str]] = field(default_factory=list)
+    bad_reasons: dict[str, int] = field(default_factory=dict)
     skipped: dict[str, int] = field(default_factory=dict)
     first_utc_ns: int | None = None
     last_utc_ns: int | None = None
     assumed_fast: int = 0
 
-    def bad_line(self, lineno: int, reason: str, line: bytes) -> None:
+    def bad_line(self, lineno: int, reason: str, line: bytes, detail: str = "") -> None:
+        """Count a bad line under ``reason`` (a fixed set); ``detail`` goes into its example."""
         self.bad += 1
+        if reason not in self.bad_reasons and len(self.bad_reasons) >= _MAX_REASONS:
+            reason = "other"
+        self.bad_reasons[reason] = self.bad_reasons.get(reason, 0) + 1
         if len(self.examples) < MAX_EXAMPLES:
-            self.examples.append((lineno, reason, line[:120].decode("ascii", "replace")))
+            self.examples.append((lineno, f"{reason}: {detail}" if detail else reason,
+                                  line[:120].decode("ascii", "replace")))
 
     def skip(self, reason: str) -> None:
         self.skipped[reason] = self.skipped.get(reason, 0) + 1
@@ -182,10 +211,24 @@ class FileReport:
 Event = tuple[int, str, int, bytes]
 
 
-def _lines(path: Path) -> Iterator[tuple[int, bytes]]:
+def _lines(path: Path) -> Iterator[tuple[int, bytes, bool]]:
+    """(line number, line without its ``\\n``, too long) of a file, each read with a limit: of a
+    line longer than :data:`MAX_LINE_BYTES` only the start is kept, the rest read and dropped in
+    bounded pieces."""
     with path.open("rb") as fh:
-        for i, line in enumerate(fh, 1):
-            yield i, line.rstrip(b"\n")
+        i = 0
+        while True:
+            line = fh.readline(MAX_LINE_BYTES + 1)
+            if not line:
+                return
+            i += 1
+            if line.endswith(b"\n") or len(line) <= MAX_LINE_BYTES:
+                yield i, line.removesuffix(b"\n"), False
+                continue
+            head = line[:120]
+            while line and not line.endswith(b"\n"):
+                line = fh.readline(MAX_LINE_BYTES)
+            yield i, head, True
 
 
 def _content(line: bytes) -> bool:
@@ -193,12 +236,23 @@ def _content(line: bytes) -> bool:
     return bool(s) and not s.startswith(b"#")
 
 
+def _content_lines(path: Path, rep: FileReport) -> Iterator[tuple[int, bytes]]:
+    """The lines a parser looks at: every line counted, blank, comment lines passed over, lines
+    too long counted bad."""
+    for lineno, line, too_long in _lines(path):
+        rep.lines += 1
+        if too_long:
+            rep.bad_line(lineno, LONG_LINE, line)
+        elif _content(line):
+            yield lineno, line
+
+
 def detect_format(path: Path) -> str | None:
     """``"openrvdas"``, ``"candump"`` or ``"canboat"`` from the first lines; None if none fits."""
     votes = dict.fromkeys(FORMATS, 0)
     seen = 0
-    for _i, line in _lines(path):
-        if not _content(line):
+    for _i, line, too_long in _lines(path):
+        if too_long or not _content(line):
             continue
         seen += 1
         if _RE_CANBOAT.match(line):
@@ -214,10 +268,7 @@ def detect_format(path: Path) -> str | None:
 
 
 def _openrvdas(path: Path, rep: FileReport) -> Iterator[Event]:
-    for lineno, line in _lines(path):
-        rep.lines += 1
-        if not _content(line):
-            continue
+    for lineno, line in _content_lines(path, rep):
         m = _RE_OPENRVDAS.match(line)
         if m is None:
             rep.bad_line(lineno, "not 'TIME RECORD'", line)
@@ -225,7 +276,10 @@ def _openrvdas(path: Path, rep: FileReport) -> Iterator[Event]:
         try:
             t = _utc_ns(m, m.group(8))
         except ValueError as e:
-            rep.bad_line(lineno, str(e), line)
+            rep.bad_line(lineno, "bad date or time", line, str(e))
+            continue
+        if not _plausible(t):
+            rep.bad_line(lineno, TIME_RANGE, line)
             continue
         rep.stamp(t)
         rep.records += 1
@@ -233,16 +287,19 @@ def _openrvdas(path: Path, rep: FileReport) -> Iterator[Event]:
 
 
 def _candump(path: Path, rep: FileReport) -> Iterator[Event]:
-    for lineno, line in _lines(path):
-        rep.lines += 1
-        if not _content(line):
-            continue
+    for lineno, line in _content_lines(path, rep):
         m = _RE_CANDUMP.match(line)
         if m is None:
             rep.bad_line(lineno, "not '(TIME) IFACE ID#DATA'", line)
             continue
-        frac = m.group(2)
-        t = int(m.group(1)) * 1_000_000_000 + (int((frac + b"000000000")[:9]) if frac else 0)
+        sec, frac = m.group(1), m.group(2)
+        # 2100 UTC is 4.1e9 s: more than 11 digits is out of range (and int() of thousands of
+        # digits would refuse anyway).
+        t = (int(sec) * 1_000_000_000 + (int((frac + b"000000000")[:9]) if frac else 0)
+             if len(sec.lstrip(b"0")) <= 11 else MAX_UTC_NS)
+        if not _plausible(t):
+            rep.bad_line(lineno, TIME_RANGE, line)
+            continue
         ident, payload = m.group(4), m.group(5)
         if payload.startswith(b"#"):
             rep.skip("CAN FD frame")
@@ -275,7 +332,9 @@ def _candump(path: Path, rep: FileReport) -> Iterator[Event]:
 
 def _canboat_fast(path: Path) -> bool:
     """Whether a canboat file holds joined fast packets (header, or any line over 8 bytes)."""
-    for _i, line in _lines(path):
+    for _i, line, too_long in _lines(path):
+        if too_long:
+            continue
         s = line.strip()
         if s.startswith(b"#"):
             low = s.lower().replace(b" ", b"")
@@ -295,10 +354,7 @@ def _canboat(path: Path, rep: FileReport) -> Iterator[Event]:
     fast = _canboat_fast(path)
     rep.format = "canboat/FAST" if fast else "canboat/PLAIN"
     seq: dict[int, int] = {}
-    for lineno, line in _lines(path):
-        rep.lines += 1
-        if not _content(line):
-            continue
+    for lineno, line in _content_lines(path, rep):
         m = _RE_CANBOAT.match(line)
         if m is None:
             rep.bad_line(lineno, "not 'TIME,PRIO,PGN,SRC,DST,LEN,BYTES'", line)
@@ -306,12 +362,16 @@ def _canboat(path: Path, rep: FileReport) -> Iterator[Event]:
         try:
             t = _utc_ns(m, m.group(8))
         except ValueError as e:
-            rep.bad_line(lineno, str(e), line)
+            rep.bad_line(lineno, "bad date or time", line, str(e))
+            continue
+        if not _plausible(t):
+            rep.bad_line(lineno, TIME_RANGE, line)
             continue
         prio, pgn, src, dst, n = (int(m.group(i)) for i in range(9, 14))
         hexes = [h for h in m.group(14).split(b",") if h] if m.group(14) else []
         if len(hexes) != n or any(len(h) > 2 for h in hexes):
-            rep.bad_line(lineno, f"length {n} but {len(hexes)} bytes", line)
+            rep.bad_line(lineno, "length field and bytes disagree", line,
+                         f"length {n} but {len(hexes)} bytes")
             continue
         if pgn > MAX_PGN:
             rep.skip("PGN beyond 18 bits (not a CAN message)")
@@ -319,7 +379,7 @@ def _canboat(path: Path, rep: FileReport) -> Iterator[Event]:
         try:
             can_id = make_id(prio, pgn, src, dst)
         except ValueError as e:
-            rep.bad_line(lineno, str(e), line)
+            rep.bad_line(lineno, "priority or address out of range", line, str(e))
             continue
         data = bytes(int(h, 16) for h in hexes)
         if fast and (pgn in FAST_PGNS or n > 8):
@@ -482,50 +542,67 @@ def import_logs(assignments: list[tuple[str, Path]], out: Path, cfg: GatewayConf
     clock = FixedOffsetClock(0, mono=lambda: 0)  # UTC = the log's time (mono := UTC)
     records: Bus[Record] = Bus()
     samples: Bus[Sample] = Bus()
-    with part.open("wb") as fh:
-        w = _McapOut(fh)
-        w.metadata("gateway.recording", {"segment": "0", "previous": "",
-                                         "start_utc": iso_utc(start), "start_utc_ns": str(start)})
-        w.metadata("gateway.config", {"toml": cfg.text, "path": cfg.path,
-                                      "version": __version__})
-        records.subscribe("mcap", w.write)
-        pipelines: dict[str, SensorPipeline] = {}
-        for s, _p, _fmt in checked:
-            if s.name not in pipelines:
-                pipelines[s.name] = SensorPipeline(s, DRIVERS[s.driver](s.options), clock,
-                                                   records, samples, declare=w.declare)
-        by_index = [pipelines[s.name] for s, _p, _fmt in checked]
-        last = start
-        if first is not None:
-            item: tuple[int, int, int, str, int, bytes] | None = first
-            while item is not None:
-                t, i, _n, kind, can_id, data = item
-                pipe = by_index[i]
-                if kind == "can":
-                    pipe.on_can(can_id, data, t)
-                else:
-                    pipe.on_data(data, t)
-                if t > last:
-                    last = t
-                item = next(merged, None)
-        status = {name: p.status(last) for name, p in pipelines.items()}
-        records.publish([Record("/gateway/status", "gateway.Status", last, last,
-                                {"sensors": status})])
-        w.metadata("gateway.import", {
-            "files": json.dumps([{"sensor": r.sensor, "path": str(r.path), "format": r.format,
-                                  "lines": r.lines, "records": r.records, "bad": r.bad,
-                                  "skipped": r.skipped, "assumed_fast": r.assumed_fast}
-                                 for r in reports]),
-            "version": __version__})
-        w.finish()
-        messages = w.messages
-    os.replace(part, out)
+    try:
+        with part.open("wb") as fh:
+            w = _McapOut(fh)
+            w.metadata("gateway.recording", {"segment": "0", "previous": "",
+                                             "start_utc": iso_utc(start),
+                                             "start_utc_ns": str(start)})
+            w.metadata("gateway.config", {"toml": cfg.text, "path": cfg.path,
+                                          "version": __version__})
+            records.subscribe("mcap", w.write)
+            pipelines: dict[str, SensorPipeline] = {}
+            for s, _p, _fmt in checked:
+                if s.name not in pipelines:
+                    pipelines[s.name] = SensorPipeline(s, DRIVERS[s.driver](s.options), clock,
+                                                       records, samples, declare=w.declare)
+            by_index = [pipelines[s.name] for s, _p, _fmt in checked]
+            last = start
+            if first is not None:
+                item: tuple[int, int, int, str, int, bytes] | None = first
+                while item is not None:
+                    t, i, _n, kind, can_id, data = item
+                    pipe = by_index[i]
+                    if kind == "can":
+                        pipe.on_can(can_id, data, t)
+                    else:
+                        pipe.on_data(data, t)
+                    if t > last:
+                        last = t
+                    item = next(merged, None)
+            status = {name: p.status(last) for name, p in pipelines.items()}
+            records.publish([Record("/gateway/status", "gateway.Status", last, last,
+                                    {"sensors": status})])
+            bad_events = [Record("/gateway/events", "gateway.Event", last, last, {
+                "kind": "import_bad_lines", "sensor": r.sensor, "path": str(r.path),
+                "bad": r.bad, "detail": _reasons(r.bad_reasons)}) for r in reports if r.bad]
+            if bad_events:
+                records.publish(bad_events)
+            w.metadata("gateway.import", {
+                "files": json.dumps([{"sensor": r.sensor, "path": str(r.path), "format": r.format,
+                                      "lines": r.lines, "records": r.records, "bad": r.bad,
+                                      "bad_reasons": r.bad_reasons, "skipped": r.skipped,
+                                      "assumed_fast": r.assumed_fast}
+                                     for r in reports]),
+                "version": __version__})
+            w.finish()
+            messages = w.messages
+        os.replace(part, out)
+    except BaseException:
+        # Whatever stopped it (a write error, Ctrl-C, SIGTERM via main_import, a bug): no half
+        # file under either name.
+        part.unlink(missing_ok=True)
+        raise
     return ImportResult(out, reports, status, messages)
 
 
 # ---------------------------------------------------------------------------------------------
 # Command line
 # ---------------------------------------------------------------------------------------------
+
+
+def _reasons(counts: Mapping[str, int]) -> str:
+    return "; ".join(f"{reason}: {n}" for reason, n in sorted(counts.items()))
 
 
 def format_report(res: ImportResult) -> str:
@@ -541,6 +618,8 @@ def format_report(res: ImportResult) -> str:
         if r.assumed_fast:
             lines.append(f"      {r.assumed_fast} messages over 8 bytes of PGNs not known to be "
                          "fast packets, split as fast packets")
+        for reason, n in sorted(r.bad_reasons.items()):
+            lines.append(f"      bad {n}: {reason}")
         for lineno, reason, text in r.examples:
             lines.append(f"      line {lineno}: {reason}: {text}")
         if r.bad > len(r.examples):
@@ -581,6 +660,10 @@ def main_import(args: argparse.Namespace | Sequence[str]) -> int:
         parser = argparse.ArgumentParser(prog="gateway import")
         add_import_arguments(parser)
         args = parser.parse_args(list(args))
+    # SIGTERM ends the import like Ctrl-C, through import_logs' cleanup of OUT.part, with the
+    # status a process killed by it would have (128 + 15).
+    on_main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _terminate) if on_main else None
     try:
         cfg = load_config(args.config)
         res = import_logs(_parse_assignments(args.assignments), Path(args.output), cfg)
@@ -593,5 +676,16 @@ def main_import(args: argparse.Namespace | Sequence[str]) -> int:
     except (OSError, GatewayError) as e:
         print(f"gateway import: {e}", file=sys.stderr)
         return 1
+    finally:
+        if on_main:
+            signal.signal(signal.SIGTERM, signal.SIG_DFL if previous is None else previous)
     print(format_report(res))
+    for r in res.files:
+        if r.bad:
+            print(f"gateway import: {r.path}: {r.bad} bad lines skipped "
+                  f"({_reasons(r.bad_reasons)})", file=sys.stderr)
     return 0
+
+
+def _terminate(signum: int, _frame: FrameType | None) -> None:
+    raise SystemExit(128 + signum)

@@ -35,6 +35,12 @@ Readers
     travelling to port, i.e. coming *from starboard*. Hence ``beta = -beta_WAMIT``, heave and pitch
     negated, roll kept, no conjugation.
 
+Every reader reads lines with a length limit and bounds what a file may hold
+(:data:`MAX_LINE_CHARS`, :data:`MAX_FILE_CHARS`, :data:`MAX_POINTS` values per dof,
+:data:`MAX_GRID_VALUES` distinct frequencies and directions), checks every number it uses (finite,
+counts and mode numbers integers in range) and reports any problem as one
+:class:`gateway.errors.ConfigError` naming the file and, where there is one, the line.
+
 References
 ----------
 .. [1] A. H. Brodtkorb, D. Nielsen, A. J. Sørensen, "Sea state estimation using vessel response in
@@ -46,10 +52,11 @@ References
 
 from __future__ import annotations
 
+import cmath
 import csv
 import math
 import re
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -79,6 +86,20 @@ _ROTATIONS = frozenset({"roll", "pitch"})
 # Two grid values closer than this (relative to the grid's span) are a duplicate typed twice with a
 # rounding difference, not a real grid step.
 _GRID_TOL = 1e-9
+
+# Limits on what a file may hold, far above any real table (the S-175 file has 36 x 37, the FPSO
+# 68 x 37 points), so that a hostile or broken file ends in a ConfigError with bounded memory and
+# time instead of an n_omega x n_beta structure of whatever size it implies.
+MAX_GRID_VALUES = 2_000
+"""Distinct frequencies, and distinct directions, a table may have."""
+MAX_POINTS = 200_000
+"""(omega, beta) values a file may give per dof."""
+MAX_LINE_CHARS = 65_536
+"""Characters per line (read with this limit, so a file without line ends costs no more)."""
+MAX_FILE_CHARS = 256 * 1024 * 1024
+"""Characters per file."""
+# Gap points named in the message when a dof lacks part of the grid.
+_GAP_EXAMPLES = 3
 
 FloatArray = NDArray[np.float64]
 ComplexArray = NDArray[np.complex128]
@@ -285,8 +306,13 @@ class RaoTable:
 
 
 def _check_grid(file: str, key: str, values: Iterable[float]) -> FloatArray:
-    """Sorted unique grid values; ConfigError when two are distinct only by rounding."""
-    g = np.array(sorted(set(values)), dtype=np.float64)
+    """Sorted unique grid values; ConfigError when there are too many or two are distinct only by
+    rounding."""
+    distinct = set(values)
+    if len(distinct) > MAX_GRID_VALUES:
+        raise ConfigError(file, key, f"{len(distinct)} distinct values; a table may have at most "
+                                     f"{MAX_GRID_VALUES} (a scattered, not a gridded, file?)")
+    g = np.array(sorted(distinct), dtype=np.float64)
     if g.size >= 2:
         span = g[-1] - g[0]
         d = np.diff(g)
@@ -340,6 +366,27 @@ def _mirror(
     return np.asarray(new_beta, dtype=np.float64)[order], out, True
 
 
+def _gap_message(dof: str, cells: Mapping[tuple[float, float], complex], omega: FloatArray,
+                 beta: FloatArray, n_missing: int) -> str:
+    """The first few (omega, beta) points ``dof`` lacks, in grid order, and how many more."""
+    by_omega: dict[float, set[float]] = {}
+    for w, b in cells:
+        by_omega.setdefault(w, set()).add(b)
+    holes: list[tuple[float, float]] = []
+    for w in omega.tolist():
+        have = by_omega.get(w, set())
+        if len(have) == beta.size:
+            continue
+        holes.extend((w, b) for b in beta.tolist() if b not in have)
+        if len(holes) >= _GAP_EXAMPLES:
+            break
+    holes = holes[:_GAP_EXAMPLES]
+    where = "; ".join(f"omega_rad_s={w:g}, beta_deg={b:g}" for w, b in holes)
+    more = f" and {n_missing - len(holes)} more points" if n_missing > len(holes) else ""
+    return (f"{dof} has no value at {where}{more}: every dof needs every (omega, beta) of the "
+            f"grid ({omega.size} x {beta.size})")
+
+
 def _assemble(
     file: str,
     rows: Mapping[str, Mapping[tuple[float, float], complex]],
@@ -356,16 +403,11 @@ def _assemble(
     data: dict[str, ComplexArray] = {}
     for dof in DOFS:
         cells = rows[dof]
-        missing = [(w, b) for w in omega for b in beta if (w, b) not in cells]
-        if missing:
-            w, b = missing[0]
-            more = f" and {len(missing) - 1} more" if len(missing) > 1 else ""
-            raise ConfigError(
-                file,
-                "grid",
-                f"{dof} has no value at omega_rad_s={w:g}, beta_deg={b:g}{more}: every dof needs "
-                f"every (omega, beta) of the grid ({omega.size} x {beta.size})",
-            )
+        # Every key is on the grid (the grid is the union of the keys), so the holes are counted
+        # without listing them: a scattered file would have n_omega x n_beta of them.
+        n_missing = omega.size * beta.size - len(cells)
+        if n_missing:
+            raise ConfigError(file, "grid", _gap_message(dof, cells, omega, beta, n_missing))
         data[dof] = np.array(
             [[cells[(w, b)] for b in beta] for w in omega], dtype=np.complex128
         )
@@ -376,6 +418,56 @@ def _assemble(
         return RaoTable(omega, beta, data["heave"], data["roll"], data["pitch"], source, speed_m_s)
     except ValueError as e:
         raise ConfigError(file, "beta_deg" if "beta" in str(e) else "grid", str(e)) from None
+
+
+# ---------------------------------------------------------------------------------------------
+# Reading lines with bounds
+# ---------------------------------------------------------------------------------------------
+
+
+def _read_lines(file: str, encoding: str, what: str) -> Iterator[tuple[int, str]]:
+    """(line number, line without its end) of a text file, each line and the file bounded.
+
+    Universal newlines (``\\r\\n``, ``\\n`` and ``\\r`` alike, the stdlib's text mode), each
+    line read with a limit of :data:`MAX_LINE_CHARS`. ConfigError naming the line when it is
+    longer, when the file exceeds :data:`MAX_FILE_CHARS`, or when it cannot be read or decoded.
+    """
+    try:
+        fh = open(file, encoding=encoding, newline=None)  # noqa: SIM115 (closed below)
+    except OSError as e:
+        raise ConfigError(file, "", f"cannot read {what}: {e}") from None
+    with fh:
+        lineno = total = 0
+        while True:
+            try:
+                line = fh.readline(MAX_LINE_CHARS + 1)
+            except (OSError, UnicodeDecodeError) as e:
+                raise ConfigError(file, f"line {lineno + 1}", f"cannot read {what}: {e}") from None
+            if not line:
+                return
+            lineno += 1
+            total += len(line)
+            if len(line) > MAX_LINE_CHARS:
+                raise ConfigError(file, f"line {lineno}",
+                                  f"line longer than {MAX_LINE_CHARS} characters")
+            if total > MAX_FILE_CHARS:
+                raise ConfigError(file, f"line {lineno}",
+                                  f"file longer than {MAX_FILE_CHARS} characters")
+            yield lineno, line.removesuffix("\n")
+
+
+def _finite(file: str, lineno: int, v: complex) -> complex:
+    """``v``, or ConfigError naming the line when the unit conversion overflowed it."""
+    if not cmath.isfinite(v):
+        raise ConfigError(file, f"line {lineno}", "value too large (infinite after conversion)")
+    return v
+
+
+def _room(file: str, lineno: int, cells: Mapping[tuple[float, float], complex], dof: str) -> None:
+    """ConfigError before a dof gets more values than :data:`MAX_POINTS`."""
+    if len(cells) >= MAX_POINTS:
+        raise ConfigError(file, f"line {lineno}",
+                          f"more than {MAX_POINTS} (omega, beta) values for {dof}")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -404,19 +496,29 @@ def read_rao_csv(path: str | Path) -> RaoTable:
     gateway.errors.ConfigError
         With ``key`` ``"line N"`` for a bad row (wrong column count, unparsable or non-finite
         number, omega <= 0, beta outside [-180, 180], unknown dof, negative amplitude, duplicate of
-        an earlier row), ``"dof"`` when a dof is absent, ``"grid"`` when a dof lacks an (omega,
-        beta) combination of the grid, ``"omega_rad_s"``/``"beta_deg"`` for grid values equal but
-        for rounding or directions that do not cover the circle, ``""`` when the file is unreadable.
+        an earlier row, bad CSV quoting, a line too long, too many values), ``"dof"`` when a dof
+        is absent, ``"grid"`` when a dof lacks (omega, beta) combinations of the grid (the first
+        few named, the rest counted), ``"omega_rad_s"``/``"beta_deg"`` for grid values equal but
+        for rounding, more than :data:`MAX_GRID_VALUES` of them, or directions that do not cover
+        the circle, ``""`` when the file cannot be opened.
+
+    Notes
+    -----
+    A row is one line: a quoted field may not run on into the next line.
     """
     file = str(path)
-    try:
-        text = Path(path).read_text(encoding="utf-8-sig")
-    except (OSError, UnicodeDecodeError) as e:
-        raise ConfigError(file, "", f"cannot read RAO file: {e}") from None
     rows: dict[str, dict[tuple[float, float], complex]] = {d: {} for d in DOFS}
-    first_line: dict[tuple[str, float, float], int] = {}
+    first_line: dict[str, dict[tuple[float, float], int]] = {d: {} for d in DOFS}
     header_seen = False
-    for lineno, rec in enumerate(csv.reader(text.splitlines()), start=1):
+    for lineno, line in _read_lines(file, "utf-8-sig", "RAO file"):
+        if not line.strip() or line.lstrip().startswith("#"):
+            continue
+        # One line is one row: a quoted field may not run on into the next lines (a stray quote
+        # would otherwise swallow the rest of the file into one field).
+        try:
+            rec = next(csv.reader([line], strict=True), [])
+        except csv.Error as e:
+            raise ConfigError(file, f"line {lineno}", f"bad CSV quoting: {e}") from None
         if not rec or not "".join(rec).strip() or rec[0].lstrip().startswith("#"):
             continue
         key = f"line {lineno}"
@@ -444,15 +546,17 @@ def read_rao_csv(path: str | Path) -> RaoTable:
             raise ConfigError(file, key, f"beta_deg must lie in [-180, 180], got {b:g}")
         if amp < 0:
             raise ConfigError(file, key, f"negative amplitude {amp:g} (put the sign in the phase)")
-        if (dof, w, b) in first_line:
+        if (w, b) in first_line[dof]:
             raise ConfigError(
                 file,
                 key,
                 f"duplicate row for {dof} at omega_rad_s={w:g}, beta_deg={b:g} "
-                f"(first at line {first_line[(dof, w, b)]})",
+                f"(first at line {first_line[dof][(w, b)]})",
             )
-        first_line[(dof, w, b)] = lineno
-        rows[dof][(w, b)] = amp * complex(math.cos(math.radians(ph)), math.sin(math.radians(ph)))
+        _room(file, lineno, rows[dof], dof)
+        first_line[dof][(w, b)] = lineno
+        rows[dof][(w, b)] = _finite(
+            file, lineno, amp * complex(math.cos(math.radians(ph)), math.sin(math.radians(ph))))
     if not header_seen:
         raise ConfigError(file, "line 1", f"empty file; expected the header {','.join(CSV_HEADER)}")
     return _assemble(file, rows, source=file)
@@ -497,6 +601,14 @@ def _floats(line: str) -> list[float]:
     return [float(s.replace("D", "E").replace("d", "e")) for s in _NUM.findall(line)]
 
 
+def _count(file: str, lineno: int, name: str, v: float, hi: int) -> int:
+    """``v`` as an integer in 1..``hi``; ConfigError naming the line otherwise."""
+    if not (math.isfinite(v) and v == int(v) and 1 <= v <= hi):
+        raise ConfigError(file, f"line {lineno}",
+                          f"{name} must be an integer count 1..{hi}, got {v:g}")
+    return int(v)
+
+
 def read_shipx_re1(path: str | Path, speed_index: int = 0) -> RaoTable:
     """Read heave, roll and pitch from a ShipX/VERES ``.re1`` motion transfer function file.
 
@@ -522,32 +634,38 @@ def read_shipx_re1(path: str | Path, speed_index: int = 0) -> RaoTable:
     Raises
     ------
     gateway.errors.ConfigError
-        Truncated or malformed file, ``speed_index`` out of range, dofs 3-5 missing, duplicate
-        headings or frequencies.
+        Truncated or malformed file, a count that is not an integer in range (``nhead`` and
+        ``nfreq`` at most :data:`MAX_GRID_VALUES`), a non-finite number, ``speed_index`` out of
+        range, dofs 3-5 missing, duplicate headings or frequencies.
     """
     file = str(path)
-    try:
-        lines = Path(path).read_text(encoding="latin-1").splitlines()
-    except OSError as e:
-        raise ConfigError(file, "", f"cannot read .re1 file: {e}") from None
-    pos = 6  # 0-based index of the line after the 6 title lines
+    lines = _read_lines(file, "latin-1", ".re1 file")
+    last = 0  # number of the last line read
 
-    def take(n_min: int, what: str) -> list[float]:
-        nonlocal pos
-        while pos < len(lines) and not lines[pos].strip():
-            pos += 1
-        if pos >= len(lines):
-            raise ConfigError(file, f"line {pos + 1}", f"file ends where {what} was expected")
-        vals = _floats(lines[pos])
-        if len(vals) < n_min:
-            raise ConfigError(file, f"line {pos + 1}", f"expected {what}, got {lines[pos]!r}")
-        pos += 1
-        return vals
+    def take(n_min: int, what: str) -> tuple[int, list[float]]:
+        nonlocal last
+        for lineno, line in lines:
+            last = lineno
+            if lineno <= 6 or not line.strip():  # the title, blank lines
+                continue
+            vals = _floats(line)
+            if len(vals) < n_min:
+                raise ConfigError(file, f"line {lineno}", f"expected {what}, got {line[:80]!r}")
+            if not all(math.isfinite(v) for v in vals):
+                raise ConfigError(file, f"line {lineno}", f"NaN or infinite value in {what}")
+            return lineno, vals
+        raise ConfigError(file, f"line {last + 1}", f"file ends where {what} was expected")
 
     take(2, "rho g")
     take(3, "Lpp B T")
     take(2, "LCG VCG")
-    nvel, nhead, nfreq, ndof = (int(v) for v in take(4, "nvel nhead nfreq ndof")[:4])
+    counts_line, counts = take(4, "nvel nhead nfreq ndof")
+    # The counts only drive loops that read the file (nothing is allocated by them), but a count
+    # that is not a sane integer is a broken file: say so on its line.
+    nvel, nhead, nfreq, ndof = (
+        _count(file, counts_line, name, v, hi)
+        for name, v, hi in zip(("nvel", "nhead", "nfreq", "ndof"), counts[:4],
+                               (1_000, MAX_GRID_VALUES, MAX_GRID_VALUES, 1_000), strict=True))
     if not 0 <= speed_index < nvel:
         msg = f"{speed_index} out of range: the file has {nvel} speeds"
         raise ConfigError(file, "speed_index", msg)
@@ -557,30 +675,34 @@ def read_shipx_re1(path: str | Path, speed_index: int = 0) -> RaoTable:
     rows: dict[str, dict[tuple[float, float], complex]] = {d: {} for d in DOFS}
     speed = 0.0
     for iv in range(nvel):
-        u = take(1, "a speed line 'U ...'")[0]
+        u = take(1, "a speed line 'U ...'")[1][0]
         if iv == speed_index:
             speed = u
         for _ in range(nhead):
-            heading = take(1, "a heading line")[0]
+            heading = take(1, "a heading line")[1][0]
             beta = float(_wrap180(np.array(180.0 - heading)))
             for _ in range(nfreq):
-                omega = take(1, "a frequency line")[0]
+                omega_line, (omega, *_rest) = take(1, "a frequency line")
+                if not omega > 0:
+                    raise ConfigError(file, f"line {omega_line}",
+                                      f"frequency must be > 0 rad/s, got {omega:g}")
                 for _ in range(ndof):
-                    line_no = pos + 1
-                    vals = take(3, "a line 'dof Re Im'")
+                    line_no, vals = take(3, "a line 'dof Re Im'")
                     if iv != speed_index:
                         continue
-                    d = int(vals[0])
+                    d = _count(file, line_no, "the dof number", vals[0], 1_000)
                     if d not in conv:
                         continue
                     name, factor = conv[d]
+                    _room(file, line_no, rows[name], name)
                     if (omega, beta) in rows[name]:
                         raise ConfigError(
                             file,
                             f"line {line_no}",
                             f"duplicate {name} at omega {omega:g}, heading {heading:g}",
                         )
-                    rows[name][(omega, beta)] = factor * complex(vals[1], vals[2]).conjugate()
+                    rows[name][(omega, beta)] = _finite(
+                        file, line_no, factor * complex(vals[1], vals[2]).conjugate())
     return _assemble(
         file,
         rows,
@@ -625,42 +747,43 @@ def read_wamit_4(
     Raises
     ------
     gateway.errors.ConfigError
-        Malformed line, non-positive ``ulen_m``, duplicates, gaps, missing modes.
+        Malformed line, a non-finite number or a mode that is not an integer, non-positive
+        ``ulen_m``, duplicates, gaps, missing modes.
     """
     file = str(path)
     if not ulen_m > 0:
         raise ConfigError(file, "ulen_m", f"must be > 0, got {ulen_m!r}")
     if first_column not in ("period", "omega"):
         raise ConfigError(file, "first_column", "must be 'period' or 'omega'")
-    try:
-        lines = Path(path).read_text(encoding="latin-1").splitlines()
-    except OSError as e:
-        raise ConfigError(file, "", f"cannot read .4 file: {e}") from None
     rot = 180.0 / math.pi / ulen_m
     conv = {3: ("heave", -1.0), 4: ("roll", rot), 5: ("pitch", -rot)}
     rows: dict[str, dict[tuple[float, float], complex]] = {d: {} for d in DOFS}
-    for lineno, line in enumerate(lines, start=1):
+    for lineno, line in _read_lines(file, "latin-1", ".4 file"):
         if not line.strip():
             continue
         vals = _floats(line)
         if len(vals) != 7:
             raise ConfigError(file, f"line {lineno}", "expected 'PER BETA I MOD PHA RE IM'")
-        per, beta_w, mode = vals[0], vals[1], int(vals[2])
         if not all(math.isfinite(v) for v in vals):
             raise ConfigError(file, f"line {lineno}", "NaN or infinite value")
+        per, beta_w = vals[0], vals[1]
+        mode = _count(file, lineno, "the mode I", vals[2], 1_000)
         if per <= 0 or mode not in conv:
             continue
         omega = per if first_column == "omega" else 2.0 * math.pi / per
+        if not math.isfinite(omega):
+            raise ConfigError(file, f"line {lineno}", f"period {per:g} s is not a period")
         # Round the converted frequency so that the same period typed on many lines gives one
         # grid value (2 pi / T is computed identically, but keep the grid clean regardless).
         omega = float(f"{omega:.12g}")
         beta = float(_wrap180(np.array(-beta_w)))
         name, factor = conv[mode]
+        _room(file, lineno, rows[name], name)
         if (omega, beta) in rows[name]:
             raise ConfigError(
                 file, f"line {lineno}", f"duplicate mode {mode} at period {per:g}, beta {beta_w:g}"
             )
-        rows[name][(omega, beta)] = factor * complex(vals[5], vals[6])
+        rows[name][(omega, beta)] = _finite(file, lineno, factor * complex(vals[5], vals[6]))
     return _assemble(file, rows, source=f"{file} (WAMIT .4, ULEN {ulen_m:g} m)")
 
 
