@@ -94,7 +94,13 @@ class Heading:
 
 @dataclass(frozen=True, slots=True)
 class Motion:
-    """Attitude and heave of an MRU, in the body-frame convention (heave down, roll stbd down)."""
+    """Attitude and heave of an MRU, in the body-frame convention (heave down, roll stbd down).
+
+    ``valid`` is false when the device marks heave or roll/pitch invalid. The ``quality_*``
+    fields are the device's own quality of the values, when it sends one (Seatex ``$PSXN,20``):
+    0 normal, 1 reduced performance, 2 invalid, for the horizontal position and velocity, the
+    height/heave, the heading and the roll/pitch.
+    """
 
     heave_m: float | None = None
     roll_deg: float | None = None
@@ -106,6 +112,10 @@ class Motion:
     surge_m: float | None = None
     sway_m: float | None = None
     valid: bool = True
+    quality_horizontal: int | None = None
+    quality_height: int | None = None
+    quality_heading: int | None = None
+    quality_roll_pitch: int | None = None
     source: str = ""
 
 

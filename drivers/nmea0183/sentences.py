@@ -10,6 +10,12 @@ is NMEA field *i*, padded with ``""`` to ``Row.n_fields`` so that an older, shor
 as empty trailing fields) and returns payloads already in the gateway convention of
 ``INTERFACES.md``; ``Row.convention`` says what the device sent, for the channel metadata.
 
+A few sentences only mean something together with an earlier one of the same stream: the Seatex
+``$PSXN,20`` qualities belong to the attitude sentences that follow it. A driver keeps that in a
+:class:`SentenceState` of its own and passes it to :func:`decode_sentence`; such rows have a
+``decode_with_state`` beside their stateless ``decode``. One measurement is one payload: a
+quality sentence yields none, its digits ride on the motion message they qualify.
+
 How a decoded frame is counted (:func:`decode_sentence`), one outcome per frame:
 
 - ``by_kind[kind]`` += 1 for every frame with a usable address. ``kind`` is the table key
@@ -66,11 +72,39 @@ __all__ = [
     "SENTENCES",
     "DecodeFn",
     "Row",
+    "SentenceState",
+    "StatefulDecodeFn",
     "conventions",
     "decode_sentence",
 ]
 
 DecodeFn = Callable[[list[str]], list[Payload]]
+
+
+@dataclass(slots=True)
+class SentenceState:
+    """What one sensor's stream carries from a sentence to the ones after it (one per driver).
+
+    Attributes
+    ----------
+    psxn_quality : tuple of (int or None) or None
+        The digits of the last ``$PSXN,20`` (horizontal position/velocity, height/heave,
+        heading, roll/pitch; 0 normal, 1 reduced, 2 invalid), None before the first one.
+    psxn_pending : set of str
+        The kinds (``"PSXN,23"``, ``"PSXN,24"``) that have not yet taken that quality: each takes
+        it once, so that a quality never outlives the cycle it was sent for.
+    """
+
+    psxn_quality: tuple[int | None, int | None, int | None, int | None] | None = None
+    psxn_pending: set[str] = field(default_factory=set)
+
+    def clear(self) -> None:
+        """Forget everything (the transport reconnected: the next sentences start a new cycle)."""
+        self.psxn_quality = None
+        self.psxn_pending.clear()
+
+
+StatefulDecodeFn = Callable[[list[str], SentenceState], list[Payload]]
 
 #: Distinct ``by_kind`` keys kept; further kinds are counted under ``"OTHER"`` so that a stream of
 #: ever-new proprietary addresses cannot grow the counters without bound.
@@ -93,6 +127,9 @@ class Row:
         Number of fields of the full layout, address included; shorter sentences are padded.
     subtypes : Mapping[str, Row]
         Rows selected by ``fields[1]`` (proprietary sentences such as ``$PSXN,23``).
+    decode_with_state : callable or None
+        ``(fields, state) -> payloads``, used instead of ``decode`` when the caller keeps a
+        :class:`SentenceState` (a driver does; a bare :func:`decode_sentence` call does not).
     """
 
     decode: DecodeFn | None
@@ -100,6 +137,7 @@ class Row:
     convention: str
     n_fields: int = 0
     subtypes: Mapping[str, Row] = field(default_factory=dict)
+    decode_with_state: StatefulDecodeFn | None = None
 
 
 # ---------------------------------------------------------------------------------------------
@@ -522,37 +560,67 @@ def _pashr(f: list[str]) -> list[Payload]:
     return out
 
 
-def _psxn23(f: list[str]) -> list[Payload]:
+_PsxnQuality = tuple[int | None, int | None, int | None, int | None]
+_NO_QUALITY: _PsxnQuality = (None, None, None, None)
+
+
+def _take_quality(state: SentenceState, kind: str) -> _PsxnQuality:
+    """The held ``$PSXN,20`` digits for one sentence of ``kind``, once per kind and quality."""
+    q = state.psxn_quality
+    if q is None or kind not in state.psxn_pending:
+        return _NO_QUALITY
+    state.psxn_pending.discard(kind)
+    return q
+
+
+def _psxn23(f: list[str], q: _PsxnQuality = _NO_QUALITY) -> list[Payload]:
     # $PSXN,23,roll,pitch,heading,heave (Kongsberg Seatex Seapath/MRU; layout and signs as in
     # pynmea2's types/proprietary/sxn.py): roll positive port side up (= starboard down), pitch
     # positive bow up, heading true, heave metres positive down: the gateway convention as is.
+    # q: the qualities of the PSXN,20 before it. The values stay in the motion message whatever
+    # their quality (with valid false when heave or roll/pitch is invalid, as the synchroniser
+    # reads it); an invalid heading is not also published as a heading.
     roll = _roll(_num(f[2]))
     pitch = _pitch(_num(f[3]))
     heading = _heading(_num(f[4]))
     heave = _heave(_num(f[5]))
     if heading is None and roll is None and pitch is None and heave is None:
         return []
+    horiz, hgt, head, rp = q
     out: list[Payload] = [Motion(heave_m=heave, roll_deg=roll, pitch_deg=pitch,
-                                 heading_deg=heading, source="PSXN,23")]
-    if heading is not None:
+                                 heading_deg=heading, valid=hgt != 2 and rp != 2,
+                                 quality_horizontal=horiz, quality_height=hgt,
+                                 quality_heading=head, quality_roll_pitch=rp, source="PSXN,23")]
+    if heading is not None and head != 2:
         out.append(Heading(heading_deg=heading, source="PSXN,23"))
     return out
 
 
-def _psxn24(f: list[str]) -> list[Payload]:
+def _psxn23_state(f: list[str], state: SentenceState) -> list[Payload]:
+    return _psxn23(f, _take_quality(state, "PSXN,23"))
+
+
+def _psxn24(f: list[str], q: _PsxnQuality = _NO_QUALITY) -> list[Payload]:
     # $PSXN,24,roll_rate,pitch_rate,yaw_rate,vertical_velocity (same source): deg/s positive port
-    # side moving up, bow moving up, bow moving to starboard; m/s positive down.
+    # side moving up, bow moving up, bow moving to starboard; m/s positive down. q as in PSXN,23.
     roll_rate = _ang_rate(_num(f[2]))
     pitch_rate = _ang_rate(_num(f[3]))
     yaw_rate = _ang_rate(_num(f[4]))
     heave_rate = _lin_rate(_num(f[5]))
+    horiz, hgt, head, rp = q
     out: list[Payload] = []
     if roll_rate is not None or pitch_rate is not None or heave_rate is not None:
         out.append(Motion(roll_rate_deg_s=roll_rate, pitch_rate_deg_s=pitch_rate,
-                          heave_rate_m_s=heave_rate, source="PSXN,24"))
-    if yaw_rate is not None:
+                          heave_rate_m_s=heave_rate, valid=hgt != 2 and rp != 2,
+                          quality_horizontal=horiz, quality_height=hgt, quality_heading=head,
+                          quality_roll_pitch=rp, source="PSXN,24"))
+    if yaw_rate is not None and head != 2:
         out.append(Heading(rot_deg_s=yaw_rate, source="PSXN,24"))
     return out
+
+
+def _psxn24_state(f: list[str], state: SentenceState) -> list[Payload]:
+    return _psxn24(f, _take_quality(state, "PSXN,24"))
 
 
 def _quality(s: str) -> int | None:
@@ -564,20 +632,30 @@ def _quality(s: str) -> int | None:
     return int(s)
 
 
-def _psxn20(f: list[str]) -> list[Payload]:
+def _psxn20_quality(f: list[str]) -> _PsxnQuality:
     # $PSXN,20,horiz-qual,hgt-qual,head-qual,rp-qual (Kongsberg Seatex Seapath/MRU "NMEA
     # proprietary" output, as in pynmea2's sxn.py and the UHDAS/CODAS "PSXN - Seapath attitude
     # data" note): the quality of the position/velocity, the height/heave, the heading and the
     # roll/pitch of the sentences that follow it; 0 normal, 1 reduced performance, 2 invalid.
-    # It carries no values, so it becomes a status-only Motion: valid is false when roll/pitch or
-    # height/heave is invalid (2). Reduced performance (1) is still valid data.
-    _quality(f[2])  # position/velocity and heading quality: checked, no payload field
-    _quality(f[4])
-    hgt = _quality(f[3])
-    rp = _quality(f[5])
-    if hgt is None and rp is None:
+    return _quality(f[2]), _quality(f[3]), _quality(f[4]), _quality(f[5])
+
+
+def _psxn20(f: list[str]) -> list[Payload]:
+    # A quality is no measurement: no payload of its own (gpsd and Signal K too put a fix's
+    # quality on the fix). Without a state to hold it, it is only checked.
+    _psxn20_quality(f)
+    return []
+
+
+def _psxn20_state(f: list[str], state: SentenceState) -> list[Payload]:
+    # An older quality no longer holds, whatever this one says (empty, or malformed and raising).
+    state.clear()
+    q = _psxn20_quality(f)
+    if q == _NO_QUALITY:
         return []
-    return [Motion(valid=(hgt or 0) < 2 and (rp or 0) < 2, source="PSXN,20")]
+    state.psxn_quality = q
+    state.psxn_pending = {"PSXN,23", "PSXN,24"}
+    return []
 
 
 def _psxn22(f: list[str]) -> list[Payload]:
@@ -746,15 +824,20 @@ SENTENCES: dict[str, Row] = {
     "PSXN": Row(None, "Kongsberg Seatex proprietary, subtype in field 1", "", 0, {
         "20": Row(_psxn20, "Seatex quality of the following attitude/position sentences",
                   "digits 0 normal, 1 reduced, 2 invalid for position, height/heave, heading, "
-                  "roll/pitch; a status-only motion, valid = false when heave or roll/pitch is 2",
-                  6),
+                  "roll/pitch; no payload: attached to the next PSXN,23 and PSXN,24 motion as "
+                  "quality_horizontal/height/heading/roll_pitch", 6,
+                  decode_with_state=_psxn20_state),
         "22": Row(_psxn22, "Seatex gyro calibration and offset",
                   "deg; diagnostics, no payload", 4),
         "23": Row(_psxn23, "Seatex roll, pitch, heading, heave",
                   "roll deg positive port up; pitch deg positive bow up; heading deg true; heave "
-                  "m positive down", 6),
+                  "m positive down; the preceding PSXN,20 quality attached (height or roll/pitch "
+                  "2 -> valid=false; heading 2 -> no heading message)", 6,
+                  decode_with_state=_psxn23_state),
         "24": Row(_psxn24, "Seatex roll, pitch, yaw rates and vertical velocity",
-                  "deg/s positive port up, bow up, bow to starboard; m/s positive down", 6),
+                  "deg/s positive port up, bow up, bow to starboard; m/s positive down; the "
+                  "preceding PSXN,20 quality attached as for PSXN,23", 6,
+                  decode_with_state=_psxn24_state),
     }),
     # Furuno: subtypes other than GPatt/GPhve (AIcmd, GPint ...) are counted per subtype as
     # unknown. Version 1.5 devices send no checksum: configure the sensor checksum = "optional".
@@ -800,7 +883,8 @@ def _count_kind(counters: Counters, kind: str) -> None:
     by_kind[kind] = by_kind.get(kind, 0) + 1
 
 
-def decode_sentence(data: bytes, counters: Counters) -> list[Payload]:
+def decode_sentence(data: bytes, counters: Counters, state: SentenceState | None = None
+                    ) -> list[Payload]:
     """Decode one framed sentence (``$...*hh\\r\\n``) and count the outcome in ``counters``.
 
     Parameters
@@ -810,6 +894,9 @@ def decode_sentence(data: bytes, counters: Counters) -> list[Payload]:
     counters : Counters
         Updated in place: ``by_kind`` and one of ``decoded``, ``unknown``, ``malformed``,
         ``out_of_range`` (or none of these for a well-formed sentence without data).
+    state : SentenceState, optional
+        The stream's state (one per sensor): with it, a sentence that qualifies later ones
+        (``$PSXN,20``) is held and attached to them; without it, such a sentence is only checked.
 
     Returns
     -------
@@ -870,8 +957,10 @@ def decode_sentence(data: bytes, counters: Counters) -> list[Payload]:
         return []
     if len(fields) < row.n_fields:
         fields.extend([""] * (row.n_fields - len(fields)))
+    stateful = row.decode_with_state
     try:
-        payloads = row.decode(fields)
+        payloads = (row.decode(fields) if state is None or stateful is None
+                    else stateful(fields, state))
     except _OutOfRange:
         counters.out_of_range += 1
         return []

@@ -49,17 +49,114 @@ def outcome(c: Counters) -> tuple[int, int, int, int]:
 # --- Seatex PSXN -----------------------------------------------------------------------------
 
 
-def test_psxn20_quality_is_a_status_only_motion() -> None:
-    # $PSXN,20,horiz,height,heading,roll/pitch: all normal -> valid
+def decode_stream(*lines: bytes) -> tuple[list[Payload], Counters]:
+    """Every payload of a stream of sentences through one driver (state kept between them)."""
+    d = make_driver({})
+    frames = d.feed(b"".join(lines), 0)
+    assert len(frames) == len(lines), d.counters
+    return [p for f in frames for p in d.decode(f)], d.counters
+
+
+def test_psxn20_quality_alone_is_no_message() -> None:
+    # $PSXN,20,horiz,height,heading,roll/pitch carries no measurement: no payload of its own
     p, c = decode(b"$PSXN,20,0,0,0,0*3B\r\n")
-    assert p == [Motion(valid=True, source="PSXN,20")]
-    assert c.by_kind == {"PSXN,20": 1} and outcome(c) == (1, 0, 0, 0)
-    # reduced performance (1) is still valid; invalid (2) height or roll/pitch is not
-    assert decode(enc.psxn20(roll_pitch=1))[0] == [Motion(valid=True, source="PSXN,20")]
-    assert decode(enc.psxn20(roll_pitch=2))[0] == [Motion(valid=False, source="PSXN,20")]
-    assert decode(enc.psxn20(height=2))[0] == [Motion(valid=False, source="PSXN,20")]
-    # position or heading quality alone does not touch motion validity
-    assert decode(enc.psxn20(horiz=2, heading=2))[0] == [Motion(valid=True, source="PSXN,20")]
+    assert p == []
+    assert c.by_kind == {"PSXN,20": 1} and outcome(c) == (0, 0, 0, 0)
+    # without a driver's state it is only checked
+    assert decode_sentence(enc.psxn20(roll_pitch=2), Counters()) == []
+
+
+def test_psxn20_23_pairs_one_motion_per_attitude_sentence() -> None:
+    # The Seapath's cycle (UHDAS sample lines): quality, gyro calibration, attitude.
+    cycle = (b"$PSXN,20,0,0,0,0*3B\r\n", enc.nmea("PSXN,22,0.12,-0.03"),
+             b"$PSXN,23,0.05,0.05,89.40,0.00*0D\r\n")
+    p, c = decode_stream(*(cycle * 25))
+    motions = [x for x in p if isinstance(x, Motion)]
+    headings = [x for x in p if isinstance(x, Heading)]
+    assert len(motions) == 25 and len(headings) == 25
+    assert all(m == Motion(heave_m=0.0, roll_deg=0.05, pitch_deg=0.05, heading_deg=89.4,
+                           quality_horizontal=0, quality_height=0, quality_heading=0,
+                           quality_roll_pitch=0, source="PSXN,23") for m in motions)
+    assert c.by_kind == {"PSXN,20": 25, "PSXN,22": 25, "PSXN,23": 25}
+    assert outcome(c) == (25, 0, 0, 0)
+
+
+def test_psxn20_quality_lands_on_the_motion_it_qualifies() -> None:
+    att = enc.nmea("PSXN,23,1.00,-2.00,45.00,0.30")
+    rates = enc.nmea("PSXN,24,0.10,0.20,0.30,0.05")
+
+    def motion_of(q: bytes, line: bytes = att) -> tuple[Motion, list[Payload]]:
+        p, _ = decode_stream(q, line)
+        return next(x for x in p if isinstance(x, Motion)), p
+
+    m, p = motion_of(enc.psxn20(horiz=1, height=0, heading=0, roll_pitch=1))
+    # reduced performance (1) is still valid data
+    assert (m.quality_horizontal, m.quality_height, m.quality_heading,
+            m.quality_roll_pitch, m.valid) == (1, 0, 0, 1, True)
+    assert Heading(heading_deg=45.0, source="PSXN,23") in p
+    # invalid (2) roll/pitch or height: the values are kept, the message is not valid
+    assert not motion_of(enc.psxn20(roll_pitch=2))[0].valid
+    m, _ = motion_of(enc.psxn20(height=2))
+    assert not m.valid and m.quality_height == 2 and m.heave_m == 0.3
+    # position quality alone does not touch motion validity
+    assert motion_of(enc.psxn20(horiz=2))[0].valid
+    # an invalid heading stays in the motion message but is not published as a heading
+    m, p = motion_of(enc.psxn20(heading=2))
+    assert m.valid and m.heading_deg == 45.0 and m.quality_heading == 2
+    assert not any(isinstance(x, Heading) for x in p)
+    # the rates sentence of the same cycle takes it too
+    m, p = motion_of(enc.psxn20(heading=2, roll_pitch=2), rates)
+    assert not m.valid and m.quality_roll_pitch == 2 and m.roll_rate_deg_s == 0.1
+    assert not any(isinstance(x, Heading) for x in p)
+
+
+def test_psxn20_quality_is_used_once_per_sentence_kind() -> None:
+    q = enc.psxn20(roll_pitch=2)
+    att = enc.nmea("PSXN,23,1.00,-2.00,45.00,0.30")
+    rates = enc.nmea("PSXN,24,0.10,0.20,0.30,0.05")
+    p, _ = decode_stream(q, rates, att, att)
+    m = [x for x in p if isinstance(x, Motion)]
+    assert [x.quality_roll_pitch for x in m] == [2, 2, None]  # the second PSXN,23: no quality
+    assert [x.valid for x in m] == [False, False, True]
+
+
+def test_psxn20_quality_forgotten_on_reset_and_after_a_bad_or_empty_one() -> None:
+    att = enc.nmea("PSXN,23,1.00,-2.00,45.00,0.30")
+    d = make_driver({})
+    for f in d.feed(enc.psxn20(roll_pitch=2), 0):
+        d.decode(f)
+    d.reset()  # the transport reconnected
+    (m, _h) = d.decode(d.feed(att, 1)[0])
+    assert isinstance(m, Motion) and m.valid and m.quality_roll_pitch is None
+    for bad in (enc.nmea("PSXN,20,0,0,0,3"), enc.nmea("PSXN,20,,,,")):
+        p, c = decode_stream(enc.psxn20(roll_pitch=2), bad, att)
+        m = next(x for x in p if isinstance(x, Motion))
+        assert m.valid and m.quality_roll_pitch is None
+    assert c.malformed == 0  # the empty one is no error
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.sampled_from([
+    "PSXN,20,0,0,0,0", "PSXN,20,1,2,0,1", "PSXN,20,2,0,2,2", "PSXN,20,,,,", "PSXN,20,0,9,0,0",
+    "PSXN,22,0.12,-0.03", "PSXN,23,0.05,0.05,89.40,0.00", "PSXN,23,,,,", "PSXN,23,x,0,0,0",
+    "PSXN,24,0.10,0.20,0.30,0.05", "HEHDT,10.0,T"]), max_size=30), st.booleans())
+def test_psxn_streams_one_motion_per_decoded_attitude_sentence(lines: list[str],
+                                                               reset: bool) -> None:
+    d = make_driver({})
+    frames = d.feed(b"".join(enc.nmea(x) for x in lines), 0)
+    motions: list[Motion] = []
+    for i, f in enumerate(frames):
+        if reset and i == len(frames) // 2:
+            d.reset()
+        motions += [p for p in d.decode(f) if isinstance(p, Motion)]
+    # one per well-formed PSXN,23/24 with values; none for a quality or calibration sentence
+    assert len(motions) == sum(1 for x in lines if x.startswith(("PSXN,23,0", "PSXN,24")))
+    assert d.counters.malformed == sum(1 for x in lines if x in ("PSXN,20,0,9,0,0",
+                                                                 "PSXN,23,x,0,0,0"))
+    for m in motions:
+        q = (m.quality_horizontal, m.quality_height, m.quality_heading, m.quality_roll_pitch)
+        assert all(x in (None, 0, 1, 2) for x in q)
+        assert m.valid == (m.quality_height != 2 and m.quality_roll_pitch != 2)
 
 
 @pytest.mark.parametrize("body", ["PSXN,20,0,0,0,3", "PSXN,20,0,x,0,0", "PSXN,20,00,0,0,0"])

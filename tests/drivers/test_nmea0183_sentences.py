@@ -421,7 +421,7 @@ def test_driver_reset_and_conventions() -> None:
     d.reset()
     assert d.feed(b".0,T*2B\r\n", 1) == []
     assert "positive UP" in d.conventions["PASHR"]
-    assert d.conventions["PSXN,23"].endswith("heave m positive down")
+    assert "heave m positive down" in d.conventions["PSXN,23"]
     assert set(d.conventions) >= {"HDT", "HDM", "HDG", "THS", "ROT", "VTG", "RMC", "ZDA", "GGA",
                                   "XDR", "PASHR", "PSXN,23", "PSXN,24"}
 

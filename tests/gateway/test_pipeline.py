@@ -4,6 +4,7 @@ payload out, stamped on the given clock; the same whatever the chunking of the s
 from __future__ import annotations
 
 import random
+from collections.abc import Sequence
 
 from drivers import DRIVERS
 from drivers.base import Counters, payload_dict
@@ -94,3 +95,32 @@ def test_replay_mode_makes_no_raw_records() -> None:
     want_recs, want_smps = _expected([5] * 5)
     assert recs == [r for r in want_recs if not r.topic.startswith("/raw/")]
     assert smps == want_smps
+
+
+def test_seapath_stream_one_motion_message_per_attitude_sentence() -> None:
+    """A Seapath's $PSXN,20/22/23 cycle: /<sensor>/motion carries one message per PSXN,23 (not
+    one more per PSXN,20 quality sentence), the quality digits in it."""
+    cfg = parse_config('[[sensors]]\nname = "s330"\ndriver = "nmea0183"\nport = "/dev/x"\n',
+                       "s.toml")
+    records: Bus[Record] = Bus()
+    recs: list[Record] = []
+
+    def keep(batch: Sequence[Record]) -> bool:
+        recs.extend(batch)
+        return True
+
+    records.subscribe("t", keep)
+    p = SensorPipeline(cfg.sensors[0], DRIVERS["nmea0183"]({}), FixedOffsetClock(OFFSET),
+                       records, Bus())
+    n = 625
+    for i in range(n):
+        rp = 2 if i % 100 == 0 else 0  # now and then a roll/pitch the Seapath calls invalid
+        p.on_data(nmea_sentence(f"PSXN,20,0,0,0,{rp}") + nmea_sentence("PSXN,22,0.12,-0.03")
+                  + nmea_sentence(f"PSXN,23,{i % 7 / 10:.2f},-0.50,123.40,0.10"), i * 10**8)
+    motion = [r.message for r in recs if r.topic == "/s330/motion"]
+    assert len(motion) == n
+    assert sum(1 for r in recs if r.topic == "/s330/heading") == n
+    assert all(m["roll_deg"] == (i % 7) / 10 and m["quality_height"] == 0
+               for i, m in enumerate(motion))
+    assert [i for i, m in enumerate(motion) if m["quality_roll_pitch"] == 2] == [
+        i for i, m in enumerate(motion) if not m["valid"]] == list(range(0, n, 100))
