@@ -6,7 +6,9 @@ byte-paced at their baud rates; the daemon is configured on those links exactly 
 ``/dev/serial/by-id/...``, reads them through the same transports and drivers, records under
 ``recordings/`` (with the simulator's ``/truth/...`` topics in the same file) and shows, once a
 second, each sensor's rate and errors, the synchronisation figures and the estimators' progress
-beside the truth.
+beside the truth. On a terminal the view is a rich ``Live`` display redrawn in place and fitted to
+the terminal's width (long lines wrap inside it, so a redraw never leaves a line behind); on
+anything else, a plain line every few seconds.
 
 Fast (``--fast``): the same scenario simulated offline for ``--sim-duration`` seconds (half an hour
 by default) into an MCAP file as the gateway would have recorded it, then replayed through the
@@ -24,6 +26,11 @@ import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, TextIO
+
+from rich.console import Console, Group
+from rich.live import Live
+from rich.table import Table
+from rich.text import Text
 
 from gateway.config import parse_config
 from gateway.daemon import Gateway, install_signal_handlers
@@ -49,6 +56,21 @@ def _dir_from(c: Mapping[str, Any] | None) -> str:
     """A component's direction; ``?`` when the 180-degree ambiguity was not resolved."""
     return _num(c, "dir_from_deg", ".0f", "°") + ("?" if c and c.get("direction_ambiguous")
                                                    else "")
+
+
+def _current(m: Mapping[str, Any] | None) -> str:
+    """The estimated current with its sigma, or ``unknown`` while the estimator says it cannot be
+    observed (on a straight leg without a log only its cross-track part is): a number there
+    would read as an answer."""
+    flags = None if m is None else m.get("flags")
+    if m is not None and (m.get("current_observable") is False
+                          or (isinstance(flags, list) and "current_unobservable" in flags)):
+        sigma = _num(m, "sigma_current_m_s", ".2f", " m/s")
+        return "unknown" + ("" if sigma == "-" else f" (±{sigma})")
+    sigma = _num(m, "sigma_current_m_s", ".2f")
+    return (f"{_num(m, 'current_speed_m_s', '.2f', ' m/s')} to "
+            f"{_num(m, 'current_dir_to_deg', '.0f', '°')}"
+            + ("" if sigma == "-" else f" (±{sigma})"))
 
 
 def _end(m: Mapping[str, Any]) -> int:
@@ -105,8 +127,7 @@ class Latest:
         if gv is not None:
             out.append(f"GPS vel.:   Hs {_num(gv, 'hs_m', '.2f', ' m')}  T "
                        f"{_num(dom, 'period_s', '.1f', ' s')}  from {_dir_from(dom)}  current "
-                       f"{_num(gv, 'current_speed_m_s', '.2f', ' m/s')} to "
-                       f"{_num(gv, 'current_dir_to_deg', '.0f', '°')}")
+                       f"{_current(gv)}")
         if mr is not None and gv is not None:
             # the two papers' answers to the same question, with the age of each: the motion
             # estimator only runs while the ship keeps station, so its newest may be older
@@ -123,9 +144,26 @@ class Latest:
         return out
 
 
+#: The sensor table's columns: title, and whether it is numeric (right-aligned).
+_COLUMNS = (("sensor", False), ("state", False), ("rate Hz", True), ("frames", True),
+            ("cksum", True), ("resync", True), ("garbage", True), ("reconn", True))
+
+
 class LiveView:
-    """Per-sensor rates and errors, then truth, synchronisation and estimates; redrawn in place
-    on a terminal, a line every few seconds otherwise."""
+    """Per-sensor rates and errors, then truth, synchronisation and estimates.
+
+    On a terminal a :class:`rich.live.Live` display, redrawn on each status tick (the daemon's
+    ``on_status``, once a second) and fitted to the terminal's current width; otherwise a plain
+    line every 5 s. :meth:`start` and :meth:`stop` bracket the live part; :meth:`print` writes
+    a line above it (or plainly).
+
+    Parameters
+    ----------
+    latest : Latest
+        Where the truth, synchronisation and estimates come from.
+    stream : TextIO, optional
+        Where to draw (default ``sys.stdout``).
+    """
 
     def __init__(self, latest: Latest, stream: TextIO | None = None) -> None:
         self.latest = latest
@@ -133,8 +171,56 @@ class LiveView:
         self.tty = self.out.isatty()
         self.prev: dict[str, int] = {}
         self.prev_t = time.monotonic()
-        self.lines = 0
         self.last_plain = 0.0
+        self.console = Console(file=self.out, highlight=False) if self.tty else None
+        self.live: Live | None = None
+        self._log_streams: list[tuple[logging.StreamHandler[TextIO], TextIO]] = []
+
+    def print(self, line: str) -> None:
+        """One line of text: wrapped at words to the terminal's width, above the live view."""
+        if self.console is not None:
+            self.console.print(Text(line))
+        else:
+            print(line, file=self.out, flush=True)
+
+    def start(self) -> None:
+        """Start the live display (on a terminal; nothing otherwise)."""
+        if self.console is None or self.live is not None:
+            return
+        before = sys.stderr
+        # No refresh thread: the view is redrawn on the daemon's tick, from the loop's thread.
+        self.live = Live(console=self.console, auto_refresh=False, transient=False,
+                         redirect_stdout=True, redirect_stderr=True)
+        self.live.start()
+        # Log records (warnings) would tear the view: the handlers writing to the terminal's
+        # stderr write through the live display's proxy instead, which prints above the view.
+        for h in logging.getLogger().handlers:
+            if (isinstance(h, logging.StreamHandler) and h.stream is before
+                    and sys.stderr is not before):
+                self._log_streams.append((h, before))
+                h.setStream(sys.stderr)
+
+    def stop(self) -> None:
+        """Stop the live display, leaving its last state on the screen."""
+        for h, stream in self._log_streams:
+            h.setStream(stream)
+        self._log_streams.clear()
+        if self.live is not None:
+            self.live.stop()
+            self.live = None
+
+    def _sensor_rows(self, status: dict[str, object], dt: float) -> list[tuple[str, ...]]:
+        sensors = status["sensors"]
+        assert isinstance(sensors, dict)
+        rows: list[tuple[str, ...]] = []
+        for name, s in sensors.items():
+            rate = (s["frames"] - self.prev.get(name, s["frames"])) / dt
+            self.prev[name] = s["frames"]
+            state = ("silent" if s.get("silent") else "up") if s["connected"] else "DOWN"
+            rows.append((str(name), state, f"{rate:.1f}", str(s["frames"]),
+                         str(s["checksum_errors"]), str(s["resyncs"]), str(s["garbage_bytes"]),
+                         str(s["reconnects"])))
+        return rows
 
     def __call__(self, status: dict[str, object]) -> None:
         now = time.monotonic()
@@ -144,29 +230,29 @@ class LiveView:
         # rates over the time since the last line drawn (1 s on a terminal, 5 s otherwise)
         dt = max(1e-3, now - self.prev_t)
         self.prev_t = now
-        sensors = status["sensors"]
-        assert isinstance(sensors, dict)
-        rows = [f"{'sensor':<8} {'state':<7} {'rate Hz':>8} {'frames':>8} {'cksum':>6} "
-                f"{'resync':>6} {'garbage':>8} {'reconn':>6}"]
-        for name, s in sensors.items():
-            rate = (s["frames"] - self.prev.get(name, s["frames"])) / dt
-            self.prev[name] = s["frames"]
-            state = ("silent" if s.get("silent") else "up") if s["connected"] else "DOWN"
-            rows.append(f"{name:<8} {state:<7} {rate:8.1f} {s['frames']:8d} "
-                        f"{s['checksum_errors']:6d} {s['resyncs']:6d} {s['garbage_bytes']:8d} "
-                        f"{s['reconnects']:6d}")
+        sensors = self._sensor_rows(status, dt)
+        text: list[str] = []
         rec = status.get("recorder")
         if isinstance(rec, dict):
-            rows.append(f"recording {rec['file']}: {rec['messages_written']} messages, "
+            text.append(f"recording {rec['file']}: {rec['messages_written']} messages, "
                         f"{rec['bytes_written'] / 1024:.0f} KiB, dropped {rec['dropped']}")
-        rows += self.latest.lines()
-        if self.tty:
-            up = f"\x1b[{self.lines}F" if self.lines else ""
-            self.out.write(up + "".join(r + "\x1b[K\n" for r in rows))
-            self.lines = len(rows)
-        else:
-            self.out.write(" | ".join(rows[1:]) + "\n")
-        self.out.flush()
+        text += self.latest.lines()
+        if self.console is None:
+            cells = [f"{r[0]:<8} {r[1]:<7} {r[2]:>8} {r[3]:>8} {r[4]:>6} {r[5]:>6} {r[6]:>8} "
+                     f"{r[7]:>6}" for r in sensors]
+            self.out.write(" | ".join(cells + text) + "\n")
+            self.out.flush()
+            return
+        table = Table(box=None, pad_edge=False, show_edge=False, header_style="bold")
+        for title, numeric in _COLUMNS:
+            table.add_column(title, justify="right" if numeric else "left", no_wrap=True)
+        for r in sensors:
+            table.add_row(*r, style=None if r[1] == "up" else "bold red")
+        view = Group(table, *(Text(t) for t in text))
+        if self.live is None:
+            self.start()
+        assert self.live is not None
+        self.live.update(view, refresh=True)
 
 
 async def run_live(duration_s: float | None, recordings: Path) -> int:
@@ -194,21 +280,24 @@ async def run_live(duration_s: float | None, recordings: Path) -> int:
         if view.tty:  # log lines would tear the redrawn view; warnings still show
             logging.getLogger("gateway").setLevel(logging.WARNING)
         runner.start()
-        print(f"gateway demo: simulated {sc.name}; devices on {tmp}; recording to {recordings}"
-              + ("" if duration_s is None else f"; stopping after {duration_s:g} s")
-              + "; Ctrl-C to stop", flush=True)
+        view.print(f"gateway demo: simulated {sc.name}; devices on {tmp}; recording to "
+                   f"{recordings}" + ("" if duration_s is None
+                                      else f"; stopping after {duration_s:g} s")
+                   + "; Ctrl-C to stop")
         for line in runner.describe():
-            print(line, flush=True)
+            view.print(line)
         if duration_s is not None:
             loop.call_later(duration_s, stop.set)
+        view.start()
         try:
             await gw.run(stop)
         finally:
+            view.stop()
             runner.stop()
         files = gw.recorder.stats.files_written if gw.recorder else []
-        print("\nrecorded: " + ", ".join(str(f) for f in files))
+        view.print("\nrecorded: " + ", ".join(str(f) for f in files))
         if files:
-            print(f"look inside with: gateway inspect {files[-1]}")
+            view.print(f"look inside with: gateway inspect {files[-1]}")
     return 0
 
 

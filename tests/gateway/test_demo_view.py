@@ -43,3 +43,22 @@ def test_no_side_by_side_line_with_one_estimator() -> None:
     lines = lt.lines()
     assert not any(ln.startswith("side by side") for ln in lines)
     assert any(ln.startswith("GPS vel.") and "T -" in ln for ln in lines)
+
+
+def test_unobservable_current_is_shown_as_unknown() -> None:
+    # What the GPS-velocity estimator publishes on a straight leg without a log: a number with a
+    # large sigma and current_observable false (truth 0.50 m/s to 45°).
+    lt = Latest()
+    lt.offer([_rec("/waves/gps_velocity", {
+        "hs_m": 1.9, "current_speed_m_s": 0.13, "current_dir_to_deg": 122.0,
+        "sigma_current_m_s": 0.41, "current_observable": False,
+        "flags": ["current_unobservable"], "components": []})])
+    gps = next(ln for ln in lt.lines() if ln.startswith("GPS vel."))
+    assert "current unknown (±0.41 m/s)" in gps
+    assert "0.13" not in gps and "122" not in gps
+    # observable: the number, with its sigma
+    lt.offer([_rec("/waves/gps_velocity", {
+        "hs_m": 1.9, "current_speed_m_s": 0.48, "current_dir_to_deg": 47.0,
+        "sigma_current_m_s": 0.04, "current_observable": True, "flags": [], "components": []})])
+    gps = next(ln for ln in lt.lines() if ln.startswith("GPS vel."))
+    assert "current 0.48 m/s to 47° (±0.04)" in gps
