@@ -7,7 +7,8 @@ tells systemd (``STATUS=``) and (less often) logs a summary; a separate task sen
 from the event loop, so a stalled loop gets the service restarted; every few seconds the disk
 limits of the recordings directory are enforced off the loop. ``READY=1`` goes out once the
 recorder is open and every transport is running; ``run`` returns when ``stop`` is set, after
-``STOPPING=1`` and a clean close of the recording (summary and index).
+``STOPPING=1``, the processors' last epochs (as a replay's end publishes them), a bounded close
+of the outputs and a clean close of the recording (summary and index).
 """
 
 from __future__ import annotations
@@ -16,7 +17,11 @@ import asyncio
 import concurrent.futures
 import functools
 import logging
+import os
+import resource
 import signal
+import socket
+import uuid
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
@@ -39,16 +44,27 @@ from gateway.transports.udp import DEFAULT_SERIAL_BAUD, UdpTransport, parse_mavl
 
 
 def _boot_id() -> str:
+    """The kernel's boot id (``/proc/sys/kernel/random/boot_id``), else ``$GATEWAY_BOOT_ID``.
+
+    The service unit hides ``/proc/sys`` (``ProcSubset=pid``) and passes the boot id as
+    ``Environment=GATEWAY_BOOT_ID=%b`` instead (systemd's 32 hex digits); both spellings give the
+    same dashed form, so statuses of one boot compare equal whichever source they had.
+    """
     try:
-        return Path("/proc/sys/kernel/random/boot_id").read_text().strip()
+        text = Path("/proc/sys/kernel/random/boot_id").read_text().strip()
     except OSError:
+        text = os.environ.get("GATEWAY_BOOT_ID", "").strip()
+    try:
+        return str(uuid.UUID(text)) if text else ""
+    except ValueError:
+        log.warning("ignoring a boot id that is not one: %r", text[:64])
         return ""
 
 
+log = logging.getLogger("gateway")
+
 #: This boot's id: monotonic stamps compare only within one boot.
 BOOT_ID = _boot_id()
-
-log = logging.getLogger("gateway")
 
 #: An estimator update, run on the processing worker thread.
 _Job = Callable[[], list[Record]]
@@ -68,6 +84,29 @@ def _mavlink_transport(cfg: GatewayConfig, s: SensorConfig, sink: SensorPipeline
         return open_stream(f"socket://{ep.host}:{ep.port}", 0, sink, name=s.name)
     return open_stream(ep.device, ep.baudrate or s.baudrate or DEFAULT_SERIAL_BAUD, sink,
                        name=s.name)
+
+
+#: Descriptors the daemon needs besides its outputs' clients: sensors, the recording, the
+#: notify and log sockets, the event loop's own, connections being refused.
+FD_HEADROOM = 256
+
+
+def _raise_fd_limit(need: int) -> None:
+    """Raise the soft limit on open files to ``need`` (at most the hard limit; no privilege
+    needed), so that the outputs' client caps can be reached without ``EMFILE``."""
+    soft, hard = resource.getrlimit(resource.RLIMIT_NOFILE)
+    if soft == resource.RLIM_INFINITY or soft >= need:
+        return
+    new = need if hard == resource.RLIM_INFINITY else min(need, hard)
+    if new > soft:
+        try:
+            resource.setrlimit(resource.RLIMIT_NOFILE, (new, hard))
+        except (OSError, ValueError) as e:
+            log.warning("cannot raise the open-file limit to %d: %s", new, e)
+            return
+    if new < need:
+        log.warning("open-file limit %d is below the %d the outputs' client caps need "
+                    "(LimitNOFILE= in the unit)", new, need)
 
 
 class Gateway:
@@ -334,6 +373,27 @@ class Gateway:
                 await asyncio.sleep(self.PROCESS_INTERVAL_S)
                 await tick()
             await tick()  # what arrived during the last pass
+            # End of input, as at the end of a replay: the epochs the synchroniser still holds
+            # (waiting for later samples that will not come) and the estimators' held inputs
+            # are published, so that live and replay end alike.
+            recs = await loop.run_in_executor(ex, self._finish_processors)
+            if recs:
+                self.records.publish(recs)
+
+    def _finish_processors(self) -> list[Record]:
+        out: list[Record] = []
+        for p in self.processors:
+            fin = getattr(p, "finish", None)
+            if fin is None:
+                continue
+            if hasattr(p, "defer_heavy"):
+                p.defer_heavy = False  # we are on the worker thread: updates run here, as in replay
+            try:
+                out += fin()
+            except Exception:
+                log.exception("processor %s failed at stop; what it held is lost",
+                              type(p).__name__)
+        return out
 
     async def _watchdog_loop(self, stop: asyncio.Event, interval_s: float) -> None:
         # From the event loop itself: if the loop stalls, the pings stop and systemd restarts us.
@@ -369,13 +429,19 @@ class Gateway:
         # up in __init__, and nothing else has been opened yet (no recording file, no device).
         # Before, the OSError escaped after the recorder had opened its file: a traceback and
         # exit 1.
+        _raise_fd_limit(sum(int(getattr(o, "max_clients", 0)) for o in self.outputs)
+                        + FD_HEADROOM)
         try:
             for i, out in enumerate(self.outputs):
                 try:
                     await out.start()
                 except OSError as e:
+                    # a name the resolver says does not exist is a bad value, like one that
+                    # __init__ refuses; an address or port the host refuses cannot be started
+                    verb = "set up" if isinstance(e, socket.gaierror) else "start"
                     raise ConfigError(self.cfg.path, f"outputs[{i}]",
-                                      f"cannot start {self.cfg.outputs[i].kind}: {e}") from None
+                                      f"cannot {verb} {self.cfg.outputs[i].kind}: {e}"
+                                      ) from None
             if self.recorder is not None:
                 self.recorder.start()  # raises RecorderError before any device is opened
         except BaseException:

@@ -11,9 +11,16 @@ python3 -m venv /opt/gateway
 /opt/gateway/bin/pip install -q "$src"
 install -d -m 0755 /etc/gateway
 if [ ! -e /etc/gateway/gateway.toml ]; then
-    install -m 0644 "$config" /etc/gateway/gateway.toml
-    # recordings under the service's state directory
-    sed -i 's|^dir = .*|dir = "/var/lib/gateway/recordings"|' /etc/gateway/gateway.toml
+    install -m 0644 "$config" /etc/gateway/gateway.toml.new
+    # recordings under the service's state directory (the only place the unit lets it write):
+    # record.dir set by a TOML-aware edit that changes nothing else, or the install stops here
+    /opt/gateway/bin/python "$src/systemd/set_record_dir.py" /etc/gateway/gateway.toml.new \
+        /var/lib/gateway/recordings
+    mv /etc/gateway/gateway.toml.new /etc/gateway/gateway.toml
+    echo "config: installed $config as /etc/gateway/gateway.toml (record.dir = /var/lib/gateway/recordings)"
+else
+    echo "config: keeping the existing /etc/gateway/gateway.toml ($config not installed;" \
+         "its record.dir must be under /var/lib/gateway)"
 fi
 install -m 0644 "$src/systemd/gateway.service" /etc/systemd/system/gateway.service
 /opt/gateway/bin/gateway check-config -c /etc/gateway/gateway.toml

@@ -250,3 +250,80 @@ def test_full_disk_keeps_reading_and_resumes_and_old_files_go_first(tmpfs: Path,
     assert len(new) >= 2  # the broken one and the one after the disk came back
     frames = [m for m in iter_messages(new) if m.topic == "/raw/gyro"]
     assert frames  # salvaged/complete files readable
+
+
+
+def _write_all(port: VirtualSerialPort, data: bytes) -> None:
+    """All of ``data`` into the pty, as fast as the gateway reads it."""
+    assert port.master is not None
+    view = memoryview(data)
+    t_end = time.monotonic() + 60
+    while view:
+        try:
+            view = view[os.write(port.master, view[:65536]):]
+        except BlockingIOError:
+            if time.monotonic() > t_end:
+                raise AssertionError("the gateway stopped reading its port") from None
+            time.sleep(0.002)
+
+
+def test_stop_is_prompt_and_clean_whatever_the_tcp_clients_do(tmp_path: Path) -> None:
+    """A client that never reads (its backlog full), one that reads, and some that send bytes:
+    SIGTERM still stops `gateway run` (before: it waited for the non-reader for ever, and under
+    the unit every stop cost TimeoutStopSec), with no traceback, and the final status reports the
+    non-reader's drops."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        tcp_port = s.getsockname()[1]
+    port = VirtualSerialPort(tmp_path / "gyro", 38400)
+    port.plug()
+    config = (_sensor(port) + '[record]\ndir = "rec"\n[status]\ninterval = 0.2\n'
+              f'[[outputs]]\nkind = "tcp_json"\nport = {tcp_port}\ntopics = ["/"]\n'
+              'queue_size = 100\n')
+    burst = b"".join(nmea_sentence(f"HEHDT,{i % 3600 / 10:.1f},T") for i in range(20_000))
+    socks: list[socket.socket] = []
+    frames = 0
+
+    def read(c: socket.socket, watch: bool) -> None:
+        nonlocal frames
+        with contextlib.suppress(OSError), c.makefile("rb") as f:
+            for line in f:
+                if watch and line.startswith(b'{"topic":"/gateway/status"'):
+                    frames = json.loads(line)["message"]["sensors"]["gyro"]["frames"]
+
+    try:
+        with gateway(tmp_path, config) as (proc, log):
+            wait_for(lambda: "tcp_json: serving" in log.read_text(), 30, "the TCP server")
+            mute = socket.socket()
+            mute.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+            mute.connect(("127.0.0.1", tcp_port))  # never reads
+            mute_peer = f"127.0.0.1:{mute.getsockname()[1]}"
+            socks.append(mute)
+            readers = []
+            for i in range(4):  # a reader, and three that also send what they like
+                c = socket.create_connection(("127.0.0.1", tcp_port), timeout=30)
+                socks.append(c)
+                if i:
+                    c.sendall(b"GET / HTTP/1.0\r\n\r\n" * 1000)
+                readers.append(threading.Thread(target=read, args=(c, i == 0), daemon=True))
+                readers[-1].start()
+            _write_all(port, burst)
+            wait_for(lambda: frames >= 20_000, 60, "the burst read by the gateway")
+            proc.send_signal(signal.SIGTERM)
+            assert proc.wait(timeout=30) == 0, log.read_text()[-3000:]
+            text = log.read_text()
+            assert "Traceback" not in text, text[-3000:]
+            for th in readers:  # every connection was closed by the gateway
+                th.join(timeout=30)
+                assert not th.is_alive()
+    finally:
+        for s in socks:
+            s.close()
+        port.unplug()
+    from gateway.mcapio import iter_messages
+
+    statuses = [m.message for m in iter_messages(sorted((tmp_path / "rec").glob("*.mcap")))
+                if m.topic == "/gateway/status"]
+    per = statuses[-1]["outputs"]["0"]["per_client"]
+    assert len(per) == 5 and per[mute_peer]["dropped"] > 0  # the non-reader's drops, reported
+    assert f"client {mute_peer} left" in text

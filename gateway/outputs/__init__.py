@@ -3,11 +3,13 @@
 An output is a subscriber of the record bus: it gets every record batch the pipelines, the
 synchronisation and the estimators publish, keeps the topics it carries, and sends them on without
 ever blocking the event loop (each client has a bounded queue; what does not fit is dropped and
-counted in ``/gateway/status``). One row of :data:`OUTPUTS` adds a kind.
+counted, per client, in ``/gateway/status``), nor the stop (``close()`` is bounded in time whatever
+the peers do). One row of :data:`OUTPUTS` adds a kind.
 
 - ``udp_nmea``: NMEA 0183-style sentences in UDP datagrams, unicast, broadcast or multicast, with
   the IEC 61162-450 ``UdPbC`` header and tag block when ``iec61162_450 = true``.
-- ``tcp_json``: newline-delimited JSON over TCP, one object per record.
+- ``tcp_json``: newline-delimited JSON over TCP, one object per record, to at most
+  ``max_clients`` clients at once.
 """
 
 from __future__ import annotations

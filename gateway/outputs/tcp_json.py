@@ -2,8 +2,14 @@
 
 Each line is ``{"topic": ..., "log_time_ns": ..., "publish_time_ns": ..., "message": {...}}``
 (bytes base64-encoded, as in the recordings). A client that reads too slowly loses lines, counted
-per client, instead of slowing the gateway: every client has its own bounded queue. The server
-binds to loopback unless an address is configured.
+per client, instead of slowing the gateway; what a client sends is read and ignored. At most
+``max_clients`` clients are served at once (more are refused and counted), and a stop never waits
+for a client: what cannot be delivered within :data:`CLOSE_GRACE_S` is abandoned. The server binds
+to loopback unless an address is configured.
+
+Cost: the records published during :data:`FLUSH_INTERVAL_S` are encoded once and handed to every
+client's transport in one write; there is no task per client, so an idle client costs one
+buffer-size check and one ``write`` per flush.
 """
 
 from __future__ import annotations
@@ -11,22 +17,84 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import logging
+import socket
 from collections import deque
 from collections.abc import Sequence
+from typing import cast
 
 from gateway.recorder import encode_message
 from gateway.samples import Record
 
 log = logging.getLogger(__name__)
 
+#: Clients served at once by one output unless configured otherwise.
+MAX_CLIENTS = 64
+#: Lines are collected for this long and then written to every client at once: one write per
+#: client per interval instead of one per published batch (tens a second).
+FLUSH_INTERVAL_S = 0.1
+#: At close, how long clients get to take what is still buffered for them before their
+#: connections are aborted.
+CLOSE_GRACE_S = 0.25
+#: The kernel send buffer of a client's socket (Linux reserves twice this).
+SEND_BUFFER_BYTES = 256 * 1024
 
-class _Client:
-    def __init__(self, writer: asyncio.StreamWriter, maxlen: int) -> None:
-        self.writer = writer
-        self.queue: deque[bytes] = deque()
-        self.maxlen = maxlen
-        self.wake = asyncio.Event()
+
+class _Client(asyncio.Protocol):
+    """One connection. Lines handed to its transport and not yet taken by the kernel are the
+    client's queue: ``_marks`` remembers where each write ends, so that the number of lines still
+    waiting is known from ``get_write_buffer_size()`` without a task or a callback per write."""
+
+    def __init__(self, out: TcpJsonOutput) -> None:
+        self.out = out
+        self.transport: asyncio.Transport | None = None
+        self.peer = ""
+        self.sent = 0
         self.dropped = 0
+        self.ignored_bytes = 0
+        self._written_bytes = 0
+        self._marks: deque[tuple[int, int]] = deque()  # (end offset in _written_bytes, lines)
+        self._waiting = 0
+
+    def connection_made(self, transport: asyncio.BaseTransport) -> None:
+        # a stream transport (uvloop's do not derive from asyncio's classes)
+        self.transport = cast(asyncio.Transport, transport)
+        peer = self.transport.get_extra_info("peername")
+        self.peer = f"{peer[0]}:{peer[1]}" if isinstance(peer, tuple) else str(peer)
+        sock = self.transport.get_extra_info("socket")
+        if sock is not None:
+            # the kernel's share of a client's backlog bounded too (autotuned, it reaches MBs)
+            with contextlib.suppress(OSError, AttributeError):
+                sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, SEND_BUFFER_BYTES)
+        self.out._connected(self)
+
+    def data_received(self, data: bytes) -> None:
+        # read (so that the client's sends never fill our receive buffer) and ignored
+        self.ignored_bytes += len(data)
+
+    def eof_received(self) -> bool:
+        # a client that shuts down its sending side (``nc -q``, a script's shutdown(SHUT_WR))
+        # may still be reading: keep sending
+        return True
+
+    def connection_lost(self, exc: Exception | None) -> None:
+        self.out._lost(self)
+
+    def waiting(self) -> int:
+        """Lines written to the transport that the kernel has not taken yet."""
+        assert self.transport is not None
+        taken = self._written_bytes - self.transport.get_write_buffer_size()
+        marks = self._marks
+        while marks and marks[0][0] <= taken:
+            self._waiting -= marks.popleft()[1]
+        return self._waiting
+
+    def write(self, chunk: bytes, lines: int) -> None:
+        assert self.transport is not None
+        self.transport.write(chunk)
+        self._written_bytes += len(chunk)
+        self._marks.append((self._written_bytes, lines))
+        self._waiting += lines
+        self.sent += lines
 
 
 class TcpJsonOutput:
@@ -42,23 +110,63 @@ class TcpJsonOutput:
         Topic prefixes to send (default: everything except ``/raw/``).
     queue_size : int
         Lines buffered per client before new lines are dropped for that client.
+    max_clients : int
+        Clients served at once; a connection beyond them is closed at once and counted in
+        ``refused``.
+
+    Notes
+    -----
+    :meth:`offer` must be called on the event loop's thread (the record bus publishes there).
     """
 
     def __init__(self, port: int, *, bind: str = "127.0.0.1",
-                 topics: Sequence[str] | None = None, queue_size: int = 2000) -> None:
+                 topics: Sequence[str] | None = None, queue_size: int = 2000,
+                 max_clients: int = MAX_CLIENTS) -> None:
         self.port = port
         self.bind = bind
         self.topics = tuple(topics) if topics else None
-        self.queue_size = queue_size
+        self.queue_size = max(1, queue_size)
+        self.max_clients = max(1, max_clients)
         self.clients: set[_Client] = set()
         self.server: asyncio.Server | None = None
         self.sent = 0
         self.dropped = 0
+        self.refused = 0
+        self._pending: list[bytes] = []
+        self._timer: asyncio.TimerHandle | None = None
+        self._loop: asyncio.AbstractEventLoop | None = None
+        self._all_gone = asyncio.Event()
+        self._all_gone.set()
 
     def _wanted(self, topic: str) -> bool:
         if self.topics is None:
             return not topic.startswith("/raw/")
         return topic.startswith(self.topics)
+
+    # -- connections --------------------------------------------------------------------------
+
+    def _connected(self, c: _Client) -> None:
+        assert c.transport is not None
+        if len(self.clients) >= self.max_clients:
+            self.refused += 1
+            if self.refused == 1 or self.refused % 1000 == 0:
+                log.warning("tcp_json: %d clients already; refused %s (%d refused so far)",
+                            len(self.clients), c.peer, self.refused)
+            c.transport.abort()  # the descriptor is freed at once, nothing was sent
+            return
+        self.clients.add(c)
+        self._all_gone.clear()
+        log.info("tcp_json: client %s connected", c.peer)
+
+    def _lost(self, c: _Client) -> None:
+        if c in self.clients:
+            self.clients.discard(c)
+            if not self.clients:
+                self._all_gone.set()
+            log.info("tcp_json: client %s left (%d lines sent, %d dropped)", c.peer, c.sent,
+                     c.dropped)
+
+    # -- records ------------------------------------------------------------------------------
 
     def offer(self, batch: Sequence[Record]) -> bool:
         if not self.clients:
@@ -69,57 +177,79 @@ class TcpJsonOutput:
                  for r in batch if self._wanted(r.topic)]
         if not lines:
             return True
-        for c in self.clients:
-            room = c.maxlen - len(c.queue)
-            if room < len(lines):
-                c.dropped += len(lines) - max(room, 0)
-                self.dropped += len(lines) - max(room, 0)
-            if room > 0:
-                c.queue.extend(lines[:room])
-                c.wake.set()
+        room = self.queue_size - len(self._pending)
+        if room < len(lines):
+            # more than a client may have waiting, within one interval: dropped for everyone
+            lost = len(lines) - max(room, 0)
+            for c in self.clients:
+                c.dropped += lost
+            self.dropped += lost * len(self.clients)
+            lines = lines[:max(room, 0)]
+        self._pending += lines
+        if self._timer is None and self._loop is not None:
+            self._timer = self._loop.call_later(FLUSH_INTERVAL_S, self._flush)
         return True
 
-    async def _serve(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
-        c = _Client(writer, self.queue_size)
-        self.clients.add(c)
-        peer = writer.get_extra_info("peername")
-        log.info("tcp_json: client %s connected", peer)
-        reading = asyncio.ensure_future(reader.read(1))  # EOF tells us the client left
-        try:
-            while not reading.done():
-                waking = asyncio.ensure_future(c.wake.wait())
-                await asyncio.wait({waking, reading}, return_when=asyncio.FIRST_COMPLETED)
-                waking.cancel()
-                c.wake.clear()
-                while c.queue:
-                    chunk = b"".join(c.queue)
-                    n = len(c.queue)
-                    c.queue.clear()
-                    writer.write(chunk)
-                    await writer.drain()
-                    self.sent += n
-        except (ConnectionError, OSError):
-            pass
-        finally:
-            reading.cancel()
-            self.clients.discard(c)
-            writer.close()
-            with contextlib.suppress(Exception):
-                await writer.wait_closed()
-            log.info("tcp_json: client %s left (%d lines dropped)", peer, c.dropped)
+    def _flush(self) -> None:
+        self._timer = None
+        lines, self._pending = self._pending, []
+        if not lines or not self.clients:
+            return
+        chunk = b"".join(lines)
+        n = len(lines)
+        for c in list(self.clients):  # a write can lose the connection (and change the set)
+            assert c.transport is not None
+            if c.transport.is_closing():
+                continue  # gone; connection_lost() is on its way
+            room = self.queue_size - c.waiting()
+            if room >= n:
+                c.write(chunk, n)
+                self.sent += n
+                continue
+            if room > 0:
+                c.write(b"".join(lines[:room]), room)
+                self.sent += room
+            lost = n - max(room, 0)
+            c.dropped += lost
+            self.dropped += lost
+
+    # -- life ---------------------------------------------------------------------------------
 
     async def start(self) -> None:
-        self.server = await asyncio.start_server(self._serve, self.bind, self.port)
+        self._loop = asyncio.get_running_loop()
+        self.server = await self._loop.create_server(lambda: _Client(self), self.bind,
+                                                     self.port)
         self.port = self.server.sockets[0].getsockname()[1]
         log.info("tcp_json: serving on %s:%d", self.bind, self.port)
 
-    def stats(self) -> dict[str, int]:
-        return {"clients": len(self.clients), "sent": self.sent, "dropped": self.dropped}
+    def stats(self) -> dict[str, object]:
+        """Totals, and per connected client (``host:port``) lines sent and dropped."""
+        return {"clients": len(self.clients), "sent": self.sent, "dropped": self.dropped,
+                "refused": self.refused,
+                "per_client": {c.peer: {"sent": c.sent, "dropped": c.dropped}
+                               for c in self.clients}}
 
     async def close(self) -> None:
+        """Stop listening, give the clients what is pending, and close every connection within
+        about :data:`CLOSE_GRACE_S` whatever the clients do."""
+        if self._timer is not None:
+            self._timer.cancel()
+        self._flush()
         if self.server is not None:
             self.server.close()
-            for c in list(self.clients):
-                c.writer.close()
-            with contextlib.suppress(Exception):
-                await asyncio.wait_for(self.server.wait_closed(), 2.0)
+        for c in list(self.clients):
+            assert c.transport is not None
+            c.transport.close()  # sends what is buffered, then closes
+        if self.clients:
+            with contextlib.suppress(TimeoutError):
+                await asyncio.wait_for(self._all_gone.wait(), CLOSE_GRACE_S)
+        for c in list(self.clients):
+            # a client that does not read never lets its buffer drain: abandoned
+            assert c.transport is not None
+            c.transport.abort()
+        if self.server is not None:
+            with contextlib.suppress(Exception, TimeoutError):
+                await asyncio.wait_for(self.server.wait_closed(), CLOSE_GRACE_S)
+        self.clients.clear()
+        self._all_gone.set()
+

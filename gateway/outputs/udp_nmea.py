@@ -15,6 +15,8 @@ With ``iec61162_450``, each datagram is ``UdPbC\\0`` + a tag block ``\\s:<source
 
 from __future__ import annotations
 
+import asyncio
+import contextlib
 import ipaddress
 import logging
 import socket
@@ -64,13 +66,27 @@ def sentences_for(r: Record) -> list[str]:
     return []
 
 
+#: A host name is resolved again this often (s), in the background: a changed address is used
+#: from then on, a failure keeps the last good one.
+RESOLVE_EVERY_S = 300.0
+#: Retry interval (s) while a host name has never resolved.
+RESOLVE_RETRY_S = 5.0
+#: How long :meth:`UdpNmeaOutput.start` waits for the first resolution (s) before the gateway
+#: goes on without it (datagrams are then dropped and counted until the name resolves).
+RESOLVE_WAIT_S = 2.0
+
+
 class UdpNmeaOutput:
     """Sends the sentences of the records it is offered to ``address:port``.
 
     Parameters
     ----------
     address : str
-        Destination: unicast, a broadcast address or a multicast group.
+        Destination: unicast, a broadcast address or a multicast group; an IPv4 address or a
+        host name. A host name is resolved at :meth:`start` and every :data:`RESOLVE_EVERY_S`
+        after, off the event loop; datagrams go to the resolved address, so a slow resolver
+        never delays the loop. A name the resolver says does not exist at start is an error; a
+        resolver that does not answer is not (the name is retried in the background).
     port : int
     iec61162_450 : bool
         Add the ``UdPbC`` header and a tag block with ``source`` and a line counter.
@@ -88,20 +104,66 @@ class UdpNmeaOutput:
         self.port = port
         self.iec = iec61162_450
         self.source = source
+        self.ttl = ttl
+        self.interface = interface
         self.sent = 0
         self.dropped = 0
+        #: datagrams dropped because the host name had not resolved (yet)
+        self.unresolved = 0
         self._n = 0
+        #: where datagrams go: an (IPv4 address, port) pair, never a name
+        self.dest: tuple[str, int] | None = None
+        self._resolver: asyncio.Task[None] | None = None
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.setblocking(False)
-        ip = ipaddress.ip_address(socket.gethostbyname(address))
+        try:
+            ip = ipaddress.IPv4Address(address)
+        except ValueError:
+            return  # a host name: resolved in start()
+        self._use(ip)
+
+    def _use(self, ip: ipaddress.IPv4Address) -> None:
         if ip.is_multicast:
-            self.sock.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_TTL, ttl)
+            self.sock.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_TTL, self.ttl)
             self.sock.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_LOOP, 1)
-            if interface:
+            if self.interface:
                 self.sock.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_IF,
-                                     socket.inet_aton(interface))
+                                     socket.inet_aton(self.interface))
         elif str(ip).endswith(".255"):
             self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_BROADCAST, 1)
+        self.dest = (str(ip), self.port)
+
+    async def _resolve(self) -> None:
+        """Resolve :attr:`address` on the loop's resolver threads; raises OSError."""
+        loop = asyncio.get_running_loop()
+        infos = await loop.getaddrinfo(self.address, self.port, family=socket.AF_INET,
+                                       type=socket.SOCK_DGRAM)
+        ip = ipaddress.IPv4Address(infos[0][4][0])
+        if self.dest is None or self.dest[0] != str(ip):
+            log.info("udp_nmea: %s is %s", self.address, ip)
+            self._use(ip)
+
+    async def _resolve_loop(self, first: asyncio.Future[None]) -> None:
+        failing = False
+        while True:
+            try:
+                await self._resolve()
+                failing = False
+                delay = RESOLVE_EVERY_S
+                if not first.done():
+                    first.set_result(None)
+            except OSError as e:
+                if not first.done() and isinstance(e, socket.gaierror) and \
+                        e.errno == socket.EAI_NONAME:
+                    first.set_exception(e)  # no such name: start() reports it
+                    return
+                if not failing:
+                    log.warning("udp_nmea: cannot resolve %s (%s); %s", self.address, e,
+                                "keeping " + self.dest[0] if self.dest else
+                                "its datagrams are dropped until it resolves")
+                failing = True
+                delay = RESOLVE_EVERY_S if self.dest else RESOLVE_RETRY_S
+            await asyncio.sleep(delay)
 
     def datagram(self, body: str) -> bytes:
         line = f"${body}*{_cks(body)}\r\n"
@@ -112,21 +174,51 @@ class UdpNmeaOutput:
         return b"UdPbC\0" + f"\\{tag}*{_cks(tag)}\\{line}".encode("ascii", "replace")
 
     def offer(self, batch: Sequence[Record]) -> bool:
+        dest = self.dest
         for r in batch:
             for body in sentences_for(r):
+                if dest is None:
+                    self.unresolved += 1
+                    self.dropped += 1
+                    continue
                 try:
-                    self.sock.sendto(self.datagram(body), (self.address, self.port))
+                    self.sock.sendto(self.datagram(body), dest)
                     self.sent += 1
                 except OSError:
                     # a full socket buffer or an unreachable network must not stop the gateway
                     self.dropped += 1
         return True
 
-    def stats(self) -> dict[str, int]:
-        return {"sent": self.sent, "dropped": self.dropped}
+    def stats(self) -> dict[str, object]:
+        return {"sent": self.sent, "dropped": self.dropped, "unresolved": self.unresolved,
+                "address": self.dest[0] if self.dest else ""}
 
     async def start(self) -> None:
-        return None
+        """Resolve a host name (waiting at most :data:`RESOLVE_WAIT_S`) and keep it resolved.
+
+        Raises
+        ------
+        socket.gaierror
+            The resolver says the name does not exist.
+        """
+        if self.dest is not None and self.address == self.dest[0]:
+            return  # an address: nothing to resolve
+        first: asyncio.Future[None] = asyncio.get_running_loop().create_future()
+        self._resolver = asyncio.create_task(self._resolve_loop(first),
+                                             name=f"resolve-{self.address}")
+        done, _ = await asyncio.wait({first}, timeout=RESOLVE_WAIT_S)
+        if done:
+            exc = first.exception()
+            if exc is not None:
+                raise exc
+        else:
+            first.cancel()  # from now on, a failure is retried like any later one
+            log.warning("udp_nmea: %s has not resolved within %.0f s; going on without it "
+                        "for now", self.address, RESOLVE_WAIT_S)
 
     async def close(self) -> None:
+        if self._resolver is not None:
+            self._resolver.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await self._resolver
         self.sock.close()

@@ -81,3 +81,65 @@ def test_a_cancelled_run_still_ends_and_closes_its_recording(tmp_path: Path) -> 
     gw = asyncio.run(main())
     assert gw.stopped.is_set()
     assert gw.recorder is not None and not gw.recorder.stats.recording
+
+
+def _derived(paths: list[Path]) -> dict[str, list[tuple[int, dict[str, object]]]]:
+    from gateway.mcapio import iter_messages
+
+    out: dict[str, list[tuple[int, dict[str, object]]]] = {}
+    for m in iter_messages(paths):
+        if m.topic.startswith(("/nav/", "/waves/")):
+            out.setdefault(m.topic, []).append((m.publish_time_ns, m.message))
+    return out
+
+
+def test_a_live_stop_publishes_the_pending_epochs_as_replay_does(tmp_path: Path) -> None:
+    """The synchroniser holds the last epochs until later samples come; at a stop no more come,
+    and they must be published then, as replay's end does: live and replay end alike."""
+    from gateway.processing import processors_for
+    from gateway.replay import replay
+
+    async def main() -> None:
+        talker, gw = _talker_and_gateway(tmp_path)
+        stop = asyncio.Event()
+        task = asyncio.create_task(talker.run(stop))
+        running = asyncio.create_task(gw.run(stop))
+        while True:  # a few GPS epochs synchronised (the talker's GPS speaks at 5 Hz)
+            await asyncio.sleep(0.2)
+            if gw.records.stats()["recorder"]["delivered"] > 200:
+                break
+        stop.set()
+        await running
+        await task
+        talker.close()
+
+    asyncio.run(main())
+    files = sorted((tmp_path / "rec").glob("*.mcap"))
+    live = _derived(files)
+    assert live.get("/nav/body_velocity"), live.keys()
+    rep_path = tmp_path / "replayed.mcap"
+    replay(files, rep_path, progress=False, processors_factory=processors_for)
+    rep = _derived([rep_path])
+    assert live.keys() == rep.keys()
+    for topic, msgs in rep.items():
+        # the same records, the last ones included (before: those the synchroniser still held
+        # at the stop were never published live)
+        assert [t for t, _m in live[topic]] == [t for t, _m in msgs], topic
+        assert live[topic] == msgs, topic
+
+
+def test_the_open_file_limit_is_raised_for_the_client_caps() -> None:
+    # in a child process: the limit is the process's own
+    import subprocess
+    import sys
+
+    code = ("import resource as r\n"
+            "soft, hard = r.getrlimit(r.RLIMIT_NOFILE)\n"
+            "r.setrlimit(r.RLIMIT_NOFILE, (100, hard))\n"
+            "from gateway.daemon import _raise_fd_limit\n"
+            "_raise_fd_limit(64 * 4 + 256)\n"
+            "print(r.getrlimit(r.RLIMIT_NOFILE)[0], hard)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=60, check=True).stdout.split()
+    soft, hard = int(out[0]), int(out[1])
+    assert soft == (512 if hard < 0 or hard >= 512 else hard)

@@ -48,7 +48,8 @@ def test_udp_nmea_unicast_and_iec_framing() -> None:
     tag = d[7:d.index(b"*")].decode()
     assert d[d.index(b"*") + 1:d.index(b"*") + 3].decode() == _cks(tag)
     assert b"\\$PGWWV,G,1.23" in d
-    assert out.stats() == {"sent": 4, "dropped": 0}
+    st = out.stats()
+    assert (st["sent"], st["dropped"], st["unresolved"]) == (4, 0, 0)
     rx.close()
 
 
@@ -102,9 +103,11 @@ def test_clients_receive_what_the_estimators_produced(tmp_path: Path) -> None:
                 break
             await asyncio.sleep(0.01)
 
+        loop = asyncio.get_running_loop()
+
         def both(batch):  # type: ignore[no-untyped-def]
             udp.offer(batch)
-            tcp.offer(batch)
+            loop.call_soon_threadsafe(tcp.offer, batch)  # the TCP output lives on its loop
 
         await asyncio.get_running_loop().run_in_executor(None, lambda: replay(
             [sim], None, processors_factory=processors_for, progress=False, on_records=both))
