@@ -5,23 +5,27 @@
 >>> rec.topics()                                  # {'/raw/gyro': 36000, '/gyro/heading': ...}
 >>> h = rec.arrays("/gyro/heading")               # {'log_time_ns': int64[], 'heading_deg': ...}
 >>> for m in rec.messages("/gps/velocity"): ...   # DecodedMessage objects
+>>> rec.problems()                                # [] or what was skipped in damaged files
 
 A decoded topic that is not in the files (a recording made with ``record`` of raw topics only, or
 an imported log) is decoded from ``/raw/<sensor>`` on the fly with the very pipelines replay uses,
 so the numbers are the same as ``gateway replay`` would write. Several files (a rotated day) are
 merged in time order; memory holds only the arrays asked for.
+
+Damaged files (truncated, corrupt chunks, undecodable messages) are read as far as they go, as by
+``gateway inspect``: :meth:`Recording.status` and :meth:`Recording.problems` say what was lost.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from gateway.config import GatewayConfig
-from gateway.mcapio import DecodedMessage, iter_messages
+from gateway.mcapio import FileStatus, MessageStream, iter_messages
 from gateway.replay import Replayer, config_of_recording
 from gateway.samples import Record
 
@@ -60,22 +64,40 @@ class Recording:
         self.paths = sorted(Path(p) for p in paths)
         if not self.paths:
             raise ValueError("no files given")
+        self._status: list[FileStatus] | None = None
 
     def topics(self) -> dict[str, int]:
-        """Topic -> message count."""
+        """Topic -> message count (of the messages that could be read)."""
         counts: dict[str, int] = {}
-        for m in iter_messages(self.paths):
+        stream = iter_messages(self.paths)
+        for m in stream:
             counts[m.topic] = counts.get(m.topic, 0) + 1
+        self._status = stream.files
         return counts
+
+    def status(self) -> list[FileStatus]:
+        """How reading each file went, over all its topics: truncation, the chunks skipped
+        (:attr:`FileStatus.skipped_chunks`, with the messages lost), undecodable messages.
+
+        Read once (by this or :meth:`topics`) and kept.
+        """
+        if self._status is None:
+            self.topics()
+        return self._status if self._status is not None else []
+
+    def problems(self) -> list[str]:
+        """What was lost in the files, one line each (``name: problem``); empty when sound."""
+        return [f"{s.path.name}: {p}" for s in self.status() for p in s.problems()]
 
     @property
     def config(self) -> GatewayConfig:
         """The config stored in the recording."""
         return config_of_recording(self.paths)
 
-    def messages(self, topics: str | Iterable[str] | None = None) -> Iterator[DecodedMessage]:
-        """Decoded messages of the topics (all by default), in log-time order."""
-        return iter(iter_messages(self.paths, topics))
+    def messages(self, topics: str | Iterable[str] | None = None) -> MessageStream:
+        """Decoded messages of the topics (all by default), in log-time order; the stream's
+        ``files`` say what was skipped in the topics read."""
+        return iter_messages(self.paths, topics)
 
     def arrays(self, topic: str, fields: Sequence[str] | None = None,
                cfg: GatewayConfig | None = None) -> dict[str, np.ndarray]:

@@ -5,11 +5,17 @@ salvaged through :mod:`gateway.mcapio`) into an :class:`InspectReport`; :func:`f
 it into aligned text tables:
 
 - per file: size, messages, UTC time span, complete or truncated (and how much was salvaged);
-- per topic: messages, mean rate, time span, number of gaps and the largest one, where a *gap* is an
-  inter-message interval longer than ``max(1 s, 5 x the topic's median interval)``;
+- per damaged file, its problems: the chunks skipped (byte ranges, messages lost), the undecodable
+  messages, where reading stopped;
+- per topic: messages, mean rate (shown only over at least 1 s and 3 messages), time span, number of
+  gaps and the largest one, where a *gap* is an inter-message interval longer than
+  ``max(1 s, 5 x the topic's median interval)``;
 - per sensor: the counters of the last ``/gateway/status`` message (checksum errors, resyncs,
   garbage bytes ...);
 - the ``/gateway/events`` events counted by kind.
+
+Text from the files (topics, event kinds, file names ...) is printed with control characters and
+lone surrogates escaped, so a hostile file can neither break the output nor drive the terminal.
 """
 
 from __future__ import annotations
@@ -23,12 +29,14 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from gateway.errors import GatewayError
-from gateway.mcapio import PathLike, iter_messages, read_file_metadata
+from gateway.mcapio import PathLike, SkippedChunk, iter_messages, read_file_metadata
 
 __all__ = [
     "EVENTS_TOPIC",
     "GAP_FACTOR",
     "GAP_MIN_S",
+    "RATE_MIN_MESSAGES",
+    "RATE_MIN_SPAN_S",
     "STATUS_TOPIC",
     "FileReport",
     "InspectReport",
@@ -43,6 +51,10 @@ EVENTS_TOPIC = "/gateway/events"
 #: An interval is a gap when longer than max(GAP_MIN_S, GAP_FACTOR x median interval).
 GAP_MIN_S = 1.0
 GAP_FACTOR = 5.0
+#: A mean rate is given only over at least this span and this many messages: 4 events within a
+#: millisecond are not "2500 Hz".
+RATE_MIN_SPAN_S = 1.0
+RATE_MIN_MESSAGES = 3
 
 # Intervals are binned logarithmically (1 % wide) to get the median in bounded memory: the gap
 # threshold only needs it to a few percent.
@@ -73,7 +85,8 @@ class TopicReport:
     first_ns, last_ns : int
         Log times of the first and last message, UTC ns.
     rate_hz : float or None
-        Mean rate, (count - 1) / span; None for fewer than two messages or a zero span.
+        Mean rate, (count - 1) / span; None for fewer than ``RATE_MIN_MESSAGES`` messages or a
+        span shorter than ``RATE_MIN_SPAN_S`` (not meaningful).
     median_interval_s : float or None
         Median inter-message interval (to about 1 %).
     gaps : int
@@ -125,6 +138,14 @@ class FileReport:
         Why reading stopped, for a truncated or corrupt file.
     metadata : tuple of str
         Names of its Metadata records (``gateway.config`` ...).
+    skipped_chunks : tuple of SkippedChunk
+        Parts of the file left out (chunks that did not decode, bytes passed over to find the
+        record framing again), as :class:`gateway.mcapio.FileStatus` lists them.
+    skipped_chunk_count, lost_messages, undecodable : int
+        How many parts were left out, messages known to be lost in them, and messages that did
+        not decode (also left out).
+    problems : tuple of str
+        All of it in words, one line each (:meth:`gateway.mcapio.FileStatus.problems`).
     """
 
     path: Path
@@ -136,11 +157,21 @@ class FileReport:
     valid_bytes: int
     error: str | None
     metadata: tuple[str, ...]
+    skipped_chunks: tuple[SkippedChunk, ...] = ()
+    skipped_chunk_count: int = 0
+    lost_messages: int = 0
+    undecodable: int = 0
+    problems: tuple[str, ...] = ()
 
     @property
     def truncated(self) -> bool:
         """True when the file had no footer: it was salvaged."""
         return not self.complete
+
+    @property
+    def damaged(self) -> bool:
+        """True when something of it was lost: truncated, parts skipped, messages undecodable."""
+        return self.truncated or self.skipped_chunk_count > 0 or self.undecodable > 0
 
 
 @dataclass(frozen=True, slots=True)
@@ -177,6 +208,11 @@ class InspectReport:
     def truncated(self) -> bool:
         """True when any file was salvaged."""
         return any(f.truncated for f in self.files)
+
+    @property
+    def damaged(self) -> bool:
+        """True when anything was lost in any file (see :attr:`FileReport.damaged`)."""
+        return any(f.damaged for f in self.files)
 
 
 #: Derived topics summarised by ``inspect``: topic -> the numeric fields worth a line each.
@@ -266,7 +302,8 @@ class _TopicAcc:
     def report(self, topic: str) -> TopicReport:
         median = self.median_ns()
         span = self.last - self.first
-        rate = (self.count - 1) / (span / 1e9) if self.count > 1 and span > 0 else None
+        rate = ((self.count - 1) / (span / 1e9)
+                if self.count >= RATE_MIN_MESSAGES and span >= RATE_MIN_SPAN_S * 1e9 else None)
         threshold = None if median is None else max(_GAP_MIN_NS, GAP_FACTOR * median)
         gaps = [g for g in self.long if threshold is not None and g[0] > threshold]
         largest = max(gaps) if gaps else None
@@ -362,6 +399,11 @@ def inspect_files(paths: PathLike | Iterable[PathLike]) -> InspectReport:
             valid_bytes=s.valid_bytes,
             error=s.error,
             metadata=tuple(read_file_metadata(s.path)),
+            skipped_chunks=tuple(s.skipped_chunks),
+            skipped_chunk_count=s.skipped_chunk_count,
+            lost_messages=s.lost_messages,
+            undecodable=s.undecodable,
+            problems=tuple(s.problems()),
         )
         for s in stream.files
     ]
@@ -409,8 +451,19 @@ def _num(x: float | None, digits: int = 3) -> str:
     return f"{x:.{digits}f}"
 
 
+def _printable(text: str) -> str:
+    """``text`` with control characters and lone surrogates as Python escapes (``\\x1b``,
+    ``\\udcff``): what a file holds must not drive the terminal nor fail the output's encoding."""
+    if text.isprintable():
+        return text
+    return "".join(c if c.isprintable() else c.encode("unicode_escape").decode("ascii")
+                   for c in text)
+
+
 def _table(headers: Sequence[str], rows: Sequence[Sequence[str]], right: set[int]) -> list[str]:
-    """Rows under headers, columns padded to their widest cell, ``right`` ones right-aligned."""
+    """Rows under headers, columns padded to their widest cell, ``right`` ones right-aligned;
+    cells made printable first."""
+    rows = [[_printable(c) for c in row] for row in rows]
     widths = [len(h) for h in headers]
     for row in rows:
         for i, cell in enumerate(row):
@@ -430,7 +483,7 @@ def _table(headers: Sequence[str], rows: Sequence[Sequence[str]], right: set[int
 
 def _state(f: FileReport) -> str:
     if f.complete:
-        return "complete"
+        return "complete, DAMAGED (see Problems)" if f.damaged else "complete"
     why = (f.error or "no footer").removeprefix("truncated: ")
     return f"TRUNCATED ({why}); salvaged {f.valid_bytes} of {f.size} bytes"
 
@@ -455,7 +508,8 @@ def format_report(report: InspectReport) -> str:
     Returns
     -------
     str
-        Several sections (recording, files, topics, sensors, events), newline-terminated.
+        Several sections (recording, files, problems, topics, sensors, estimates, events),
+        newline-terminated; every character printable (see :func:`_printable`).
     """
     lines: list[str] = []
     span = (
@@ -471,6 +525,13 @@ def format_report(report: InspectReport) -> str:
     if report.truncated:
         lines.append(
             "  salvaged: at least one file was truncated (no summary); read as far as it goes"
+        )
+    if any(f.skipped_chunk_count or f.undecodable for f in report.files):
+        lost = sum(f.lost_messages for f in report.files)
+        lines.append(
+            f"  damaged: parts skipped: {sum(f.skipped_chunk_count for f in report.files)} "
+            f"({lost} messages known lost in them); undecodable messages left out: "
+            f"{sum(f.undecodable for f in report.files)}"
         )
     lines.append("")
 
@@ -491,6 +552,14 @@ def format_report(report: InspectReport) -> str:
         ["File", "Size", "Messages", "Start (UTC)", "End (UTC)", "Metadata", "State"], rows, {1, 2}
     )
     lines.append("")
+
+    damaged = [f for f in report.files if f.damaged]
+    if damaged:
+        lines.append("Problems")
+        for f in damaged:
+            lines.append(f"  {f.path.name}:")
+            lines.extend(f"    {p}" for p in f.problems)
+        lines.append("")
 
     lines.append(f"Topics (gap: interval > max({GAP_MIN_S:g} s, {GAP_FACTOR:g} x median interval))")
     rows = [
@@ -570,7 +639,7 @@ def format_report(report: InspectReport) -> str:
         lines += _table(["Kind", "Count"], [[k, str(v)] for k, v in report.events.items()], {1})
     else:
         lines.append(f"Events: no {EVENTS_TOPIC} message")
-    return "\n".join(lines) + "\n"
+    return "\n".join(_printable(ln) for ln in lines) + "\n"
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -579,6 +648,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not args or any(a in ("-h", "--help") for a in args):
         print("usage: gateway inspect FILE.mcap...", file=sys.stderr if not args else sys.stdout)
         return 2 if not args else 0
+    reconfigure = getattr(sys.stdout, "reconfigure", None)
+    if callable(reconfigure):
+        # A terminal or pipe whose encoding lacks a character of a topic or file name.
+        reconfigure(errors="backslashreplace")
     try:
         sys.stdout.write(format_report(inspect_files(args)))
     except GatewayError as e:

@@ -1,20 +1,28 @@
-"""Reading recordings: decoded messages of one or more MCAP files, salvaging truncated ones.
+"""Reading recordings: decoded messages of one or more MCAP files, salvaging damaged ones.
 
-Shared by ``gateway inspect``, ``gateway replay`` and notebooks. Everything here streams: a file is
-read record by record (one chunk, about 1 MiB, in memory at a time) and several files are merged
-lazily, so memory stays bounded whatever the length of the recording.
+Shared by ``gateway inspect``, ``gateway replay``, ``gateway report`` and :mod:`gateway.api`.
+Everything here streams: a file is read record by record (one chunk, about 1 MiB, in memory at a
+time) and several files are merged lazily, so memory stays bounded whatever the length of the
+recording.
 
 Salvage
-    A recorder that was SIGKILLed or lost power leaves a file without summary, possibly ending in a
-    partial chunk. Such a file is read front to back, and reading stops cleanly at the first
-    record that is incomplete or corrupt (CRC, decompression, framing); :class:`FileStatus` says
-    how far it got (``valid_bytes``), and why it stopped (``error``), instead of raising. Only a
-    file that is not MCAP at all raises :class:`~gateway.errors.RecordingError`.
+    A recorder that was SIGKILLed or lost power leaves a file without summary, possibly ending in
+    a partial chunk; bit rot or a bad copy leaves corrupt chunks anywhere in it. A file is read
+    front to back and what is inside it never raises: a chunk that does not decode (CRC,
+    decompression, unknown compression, a size past :data:`MAX_CHUNK_BYTES`) is skipped and
+    reading goes on at the next record; where the record framing itself is broken, reading
+    resynchronises at the next plausible record (the next chunk of the summary's chunk index when
+    the footer and summary are intact, else the first record head found scanning forward); a
+    message that does not decode (not JSON, nested deeper than :data:`MAX_JSON_DEPTH`, an integer
+    past the float range, a time past int64) is counted and left out. :class:`FileStatus` says
+    what was skipped (byte ranges, with their message counts from the message indexes when those
+    survived), how far the file went and why it stopped. Only a path that is not a regular file
+    or not MCAP at all raises :class:`~gateway.errors.RecordingError`.
 
     The records are framed here rather than with ``mcap.stream_reader.StreamReader`` because that
-    reader does not notice a short read inside a record: a message cut by the end of the file comes
-    back with truncated data instead of an error. mcap's record classes still parse each complete
-    record.
+    reader does not notice a short read inside a record (a message cut by the end of the file
+    comes back with truncated data) and stops at the first bad record. mcap's record classes
+    still parse schemas, channels, headers and metadata.
 
 Writing
     :class:`McapWriter` writes the same bytes as ``mcap.writer.Writer`` (zstd chunks with CRCs,
@@ -31,25 +39,28 @@ from __future__ import annotations
 import base64
 import binascii
 import heapq
+import importlib
 import io
 import json
 import math
 import os
 import re
+import stat
 import struct
 import zlib
-from collections.abc import Callable, Generator, Iterable, Iterator, Mapping, Sequence
-from dataclasses import dataclass
+from array import array
+from bisect import bisect_left
+from collections.abc import Callable, Generator, Iterable, Iterator, Mapping, Sequence, Set
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO, TYPE_CHECKING, Any, Final
+from typing import IO, TYPE_CHECKING, Any, Final, NamedTuple
 
 import orjson
 import zstandard
 from mcap.data_stream import ReadDataStream
 from mcap.exceptions import McapError
 from mcap.opcode import Opcode
-from mcap.records import Channel, Chunk, Header, Message, Metadata, Schema
-from mcap.stream_reader import get_chunk_data_stream
+from mcap.records import Channel, Header, Message, Metadata, Schema
 
 from gateway.errors import RecordingError
 
@@ -58,12 +69,17 @@ if TYPE_CHECKING:
 
 __all__ = [
     "MAGIC",
+    "MAX_CHUNK_BYTES",
+    "MAX_JSON_DEPTH",
+    "MAX_RECORD_BYTES",
+    "REORDER_MAX_MESSAGES",
     "ChannelInfo",
     "DecodedMessage",
     "FileStatus",
     "McapWriter",
     "MessageStream",
     "SealedChunk",
+    "SkippedChunk",
     "encode_message",
     "iter_messages",
     "read_file_metadata",
@@ -72,26 +88,55 @@ __all__ = [
 #: The 8 bytes an MCAP file starts (and, when complete, ends) with.
 MAGIC: Final = b"\x89MCAP0\r\n"
 
+#: A chunk claiming more bytes than this, compressed or not, is skipped rather than read into
+#: memory: the recorder writes chunks of about 1 MiB.
+MAX_CHUNK_BYTES: Final = 64 << 20
+#: Any other record (header, schema, channel, metadata, an unchunked message, a message index)
+#: longer than this is skipped; it also bounds the summary read for its chunk index.
+MAX_RECORD_BYTES: Final = 64 << 20
+#: A message whose JSON nests deeper than this (the object itself is level 1) is undecodable.
+MAX_JSON_DEPTH: Final = 64
+#: Messages a file's reorder heap holds at most, whatever the reorder window.
+REORDER_MAX_MESSAGES: Final = 100_000
+
 _HEAD = struct.Struct("<BQ")
 _U64 = struct.Struct("<Q")
+_LEN32 = struct.Struct("<I")
 _CHUNK_HEAD = struct.Struct("<QQQII")
+_FOOTER = struct.Struct("<BQQQI")
 _MESSAGE_HEAD = struct.Struct("<HIQQ")
+_INDEX_HEAD = struct.Struct("<HI")
 _OP_MESSAGE: Final = int(Opcode.MESSAGE)
 _OP_SCHEMA: Final = int(Opcode.SCHEMA)
 _OP_CHANNEL: Final = int(Opcode.CHANNEL)
+_OP_CHUNK_R: Final = int(Opcode.CHUNK)
+_OP_MESSAGE_INDEX_R: Final = int(Opcode.MESSAGE_INDEX)
+_OP_FOOTER_R: Final = int(Opcode.FOOTER)
+_OP_DATA_END_R: Final = int(Opcode.DATA_END)
+_I64_MAX: Final = (1 << 63) - 1
 #: A ``gateway.Raw`` message as the recorder encodes it: its JSON needs no parser.
 _RAW_JSON = re.compile(rb'\{"data":"([A-Za-z0-9+/=]*)"\}')
 # Errors parsing or decompressing a record that passed the framing check: it is corrupt.
 _CORRUPT = (
     McapError,
     struct.error,
-    ValueError,  # mcap's CRCValidationError among them
+    ValueError,  # mcap's CRCValidationError and UnicodeDecodeError among them
     EOFError,
     IndexError,
     KeyError,
     zstandard.ZstdError,
 )
 _VALID_OPCODES = frozenset(int(o) for o in Opcode)
+#: Details of the first skipped parts kept per file (the counts go on past it).
+_SKIPS_KEPT: Final = 1000
+_SCAN_BLOCK: Final = 1 << 20
+# Where a lost framing may resume: the head of a record the data section or the end of a file
+# holds (footer, chunk, message index, metadata, data end) with a length below 2**40 (its top
+# three bytes zero). A lookahead, so that overlapping candidates are all tried.
+_CANDIDATE = re.compile(rb"(?=[\x02\x06\x07\x0c\x0f].{5}\x00\x00\x00)", re.DOTALL)
+_COMPRESSIONS = frozenset({b"", b"zstd", b"lz4"})
+#: Longest compression name a chunk head may hold.
+_MAX_COMPRESSION_NAME = 255
 
 PathLike = str | os.PathLike[str]
 
@@ -130,11 +175,13 @@ class DecodedMessage:
     schema : str
         The schema name, e.g. ``gateway.Heading``.
     log_time_ns, publish_time_ns : int
-        UTC ns (see ``INTERFACES.md``).
+        UTC ns (see ``INTERFACES.md``); both below 2**63.
     metadata : Mapping
         The channel metadata.
     message : dict
-        The decoded JSON (``bytes`` fields are still base64 strings).
+        The decoded JSON (``bytes`` fields are still base64 strings). Nested at most
+        :data:`MAX_JSON_DEPTH` deep; every number converts to float (an integer past 64 bits is
+        a float already, as orjson reads it).
     sequence : int
         The writer's per-channel counter (0 when the writer sets none).
     path : Path
@@ -171,6 +218,32 @@ class DecodedMessage:
 
 
 @dataclass(slots=True)
+class SkippedChunk:
+    """A part of a file left out while reading it: a chunk that did not decode, or the bytes
+    passed over to find the record framing again.
+
+    Attributes
+    ----------
+    start, end : int
+        Byte range in the file, end exclusive.
+    messages : int or None
+        Messages lost with it, from the message indexes (those after the chunk, or the ones the
+        summary's chunk index points to); None when neither survived.
+    reason : str
+        Why, in one line.
+    """
+
+    start: int
+    end: int
+    messages: int | None
+    reason: str
+
+    def __str__(self) -> str:
+        n = "unknown number of messages" if self.messages is None else f"{self.messages} messages"
+        return f"bytes {self.start}..{self.end} ({n}): {self.reason}"
+
+
+@dataclass(slots=True)
 class FileStatus:
     """How reading one file went; filled in while its messages are iterated.
 
@@ -180,15 +253,36 @@ class FileStatus:
     size : int
         File size when it was opened.
     valid_bytes : int
-        Bytes from the start that held complete, sound records.
+        Where the last sound record read ends (the file size for a file read to its footer).
     complete : bool
-        The footer and closing magic were reached: the file was closed cleanly.
+        The footer and closing magic were reached (parts may still have been skipped).
     error : str or None
-        Why reading stopped early (truncation or corruption), None when complete.
+        Why reading stopped before the footer (truncation or corruption), None when complete.
     messages : int
         Messages decoded (after the topic filter).
     skipped : int
-        Messages that could not be decoded (not JSON, unknown channel) and were left out.
+        Messages left out: the ``undecodable`` ones and those of channels that are not JSON.
+    undecodable : int
+        Messages of the topics read that were damaged: an unknown channel; not JSON or not an
+        object; nested deeper than :data:`MAX_JSON_DEPTH`; an integer past the float range; a log
+        or publish time past 2**63 - 1 ns.
+    skipped_chunks : list of SkippedChunk
+        Parts of the file left out, in file order (the first 1000).
+    skipped_chunk_count : int
+        All the parts left out.
+    lost_messages : int
+        Messages known (from the message indexes) to be in the parts left out.
+    resyncs : int
+        Times the record framing was lost and found again further on.
+    repaired : int
+        Chunk records whose broken head (length, opcode) the summary's chunk index mended:
+        nothing of them was lost.
+    reorder_forced : int
+        Messages let out of the reorder heap before their time because it held
+        :data:`REORDER_MAX_MESSAGES` (the order among those is best effort).
+    out_of_order : int
+        Messages given after a later one of the same file (beyond the reorder window, or let out
+        early).
     first_log_time_ns, last_log_time_ns : int or None
         The smallest and largest log time of the decoded messages.
     library : str
@@ -204,6 +298,14 @@ class FileStatus:
     error: str | None = None
     messages: int = 0
     skipped: int = 0
+    undecodable: int = 0
+    skipped_chunks: list[SkippedChunk] = field(default_factory=list)
+    skipped_chunk_count: int = 0
+    lost_messages: int = 0
+    resyncs: int = 0
+    repaired: int = 0
+    reorder_forced: int = 0
+    out_of_order: int = 0
     first_log_time_ns: int | None = None
     last_log_time_ns: int | None = None
     library: str = ""
@@ -214,22 +316,99 @@ class FileStatus:
         """True when the file did not end with a footer: salvaged up to ``valid_bytes``."""
         return not self.complete
 
+    @property
+    def damaged(self) -> bool:
+        """True when something was lost: truncated, a part skipped or a message undecodable."""
+        return not self.complete or self.skipped_chunk_count > 0 or self.undecodable > 0
+
+    def problems(self, limit: int = 10) -> list[str]:
+        """What went wrong, one line each (empty for a sound file).
+
+        Parameters
+        ----------
+        limit : int
+            Skipped parts listed one by one; the others are summed up in one line.
+
+        Returns
+        -------
+        list of str
+        """
+        out: list[str] = []
+        if not self.complete:
+            out.append(f"{self.error or 'truncated: no footer'} "
+                       f"(read up to byte {self.valid_bytes} of {self.size})")
+        shown = self.skipped_chunks[:max(0, limit)]
+        out.extend(f"skipped {s}" for s in shown)
+        if self.skipped_chunk_count > len(shown):
+            out.append(f"... {self.skipped_chunk_count - len(shown)} more parts skipped "
+                       f"({self.skipped_chunk_count} in all, {self.lost_messages} messages known "
+                       "lost in them)")
+        if self.undecodable:
+            out.append(f"{self.undecodable} undecodable messages left out")
+        if self.repaired:
+            out.append(f"{self.repaired} chunk record heads mended from the chunk index "
+                       "(nothing lost)")
+        if self.out_of_order:
+            forced = (f", {self.reorder_forced} let out early by the full reorder heap"
+                      if self.reorder_forced else "")
+            out.append(f"{self.out_of_order} messages out of log-time order{forced}")
+        return out
+
+    def summary(self) -> str:
+        """:meth:`problems` on one line (at most three skipped parts listed), or ``sound``."""
+        return "; ".join(self.problems(limit=3)) or "sound"
+
+
+class _ChunkHead(NamedTuple):
+    start_ns: int
+    end_ns: int
+    usize: int
+    crc: int
+    compression: str
+    dlen: int
+
 
 @dataclass(slots=True)
 class _Record:
     offset: int
     opcode: int
-    body: bytes | None  # None when the caller asked to skip this opcode
+    #: The body; of a chunk, its compressed records. None when the caller asked to skip this
+    #: opcode, or the record was too large to read (then already reported as skipped).
+    body: bytes | None
+    end: int
+    chunk: _ChunkHead | None = None
+
+
+def _file_kind(mode: int) -> str:
+    for test, name in ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a FIFO"),
+                       (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+                       (stat.S_ISSOCK, "a socket")):
+        if test(mode):
+            return name
+    return "not a regular file"  # pragma: no cover - every kind is listed
 
 
 def _open_checked(path: Path) -> tuple[IO[bytes], int]:
-    """Open ``path`` and check the magic; RecordingError if it is not MCAP at all."""
+    """Open ``path`` and check the magic; RecordingError if it is not a regular file (a FIFO
+    would block the open, a device never end) or not MCAP at all."""
     try:
-        f = open(path, "rb")  # noqa: SIM115 - returned to the caller, closed there
+        st = os.stat(path)
+        if not stat.S_ISREG(st.st_mode):
+            raise RecordingError(f"{path}: not a regular file ({_file_kind(st.st_mode)})")
+        # Non-blocking, in case the path became a FIFO since the stat; checked again on the fd.
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
     except OSError as e:
         raise RecordingError(f"{path}: cannot open: {e}") from e
     try:
-        size = os.fstat(f.fileno()).st_size
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            raise RecordingError(f"{path}: not a regular file ({_file_kind(st.st_mode)})")
+        f = os.fdopen(fd, "rb")
+    except BaseException:
+        os.close(fd)
+        raise
+    size = st.st_size
+    try:
         head = f.read(len(MAGIC))
     except OSError as e:
         f.close()
@@ -242,91 +421,435 @@ def _open_checked(path: Path) -> tuple[IO[bytes], int]:
     return f, size
 
 
-def _records(
-    f: IO[bytes], size: int, status: FileStatus, skip: frozenset[int]
-) -> Iterator[_Record]:
-    """Frame the records after the magic, stopping at the first incomplete or impossible one.
+class _Summary:
+    """What the summary of a file with an intact footer (and summary CRC) says: where each chunk
+    and its message indexes are, sorted by offset; and the schema and channel records (a lost
+    first chunk takes the file's only other copy of them)."""
 
-    Updates ``status.valid_bytes``, ``status.complete`` and ``status.error``.
+    __slots__ = ("_counts", "channels", "index_lengths", "lengths", "schemas", "starts",
+                 "summary_start")
+
+    def __init__(self, entries: list[tuple[int, int, int]], summary_start: int,
+                 schemas: list[Schema], channels: list[Channel]) -> None:
+        entries.sort()
+        self.starts = array("Q", (e[0] for e in entries))
+        self.lengths = array("Q", (e[1] for e in entries))
+        self.index_lengths = array("Q", (e[2] for e in entries))
+        self.summary_start = summary_start
+        self.schemas = schemas
+        self.channels = channels
+        self._counts: dict[int, int | None] = {}
+
+    @classmethod
+    def load(cls, f: IO[bytes], size: int) -> _Summary | None:
+        """The summary, or None without a footer or a sound summary (its CRC)."""
+        tail_size = _FOOTER.size + len(MAGIC)
+        if size < len(MAGIC) + _HEAD.size + tail_size:
+            return None
+        footer_at = size - tail_size
+        f.seek(footer_at)
+        tail = f.read(tail_size)
+        if len(tail) != tail_size or tail[_FOOTER.size:] != MAGIC:
+            return None
+        op, length, summary_start, offsets_start, crc = _FOOTER.unpack_from(tail)
+        if op != _OP_FOOTER_R or length != 20 or not len(MAGIC) < summary_start < footer_at:
+            return None
+        if footer_at - summary_start > MAX_RECORD_BYTES:
+            return None
+        f.seek(summary_start)
+        summary = f.read(footer_at - summary_start)
+        if len(summary) != footer_at - summary_start:
+            return None
+        if crc != 0 and zlib.crc32(tail[: _FOOTER.size - 4], zlib.crc32(summary)) != crc:
+            return None
+        end = offsets_start - summary_start if summary_start <= offsets_start <= footer_at else (
+            len(summary))
+        entries: list[tuple[int, int, int]] = []
+        schemas: list[Schema] = []
+        channels: list[Channel] = []
+        p = 0
+        while p + _HEAD.size <= end:
+            op, length = _HEAD.unpack_from(summary, p)
+            q = p + _HEAD.size
+            e = q + length
+            if e > end:
+                break
+            if op == Opcode.CHUNK_INDEX and length >= 36:
+                _t0, _t1, start, chunk_length, map_length = struct.unpack_from(
+                    "<QQQQI", summary, q)
+                r = q + 36 + map_length
+                if r + 8 <= e:
+                    (index_length,) = _U64.unpack_from(summary, r)
+                    if len(MAGIC) <= start and start + chunk_length + index_length <= summary_start:
+                        entries.append((start, chunk_length, index_length))
+            elif op in (_OP_SCHEMA, _OP_CHANNEL):
+                try:
+                    if op == _OP_SCHEMA:
+                        schemas.append(Schema.read(_stream(summary[q:e])))
+                    else:
+                        channels.append(Channel.read(_stream(summary[q:e])))
+                except _CORRUPT:
+                    pass
+            p = e
+        return cls(entries, summary_start, schemas, channels)
+
+    def after(self, pos: int, n: int) -> list[int]:
+        """Offsets of the first ``n`` chunks that start at or after ``pos``."""
+        i = bisect_left(self.starts, pos)
+        return list(self.starts[i : i + n])
+
+    def messages_between(self, f: IO[bytes], start: int, end: int) -> int | None:
+        """Messages in the chunks that start in [start, end) from their message indexes; None
+        when one of those cannot be read, or the summary has no chunk index."""
+        if not self.starts:
+            return None
+        total = 0
+        for i in range(bisect_left(self.starts, start), bisect_left(self.starts, end)):
+            n = self._counts.get(i, -1)
+            if n == -1:
+                n = self._counts[i] = self._count(f, i)
+            if n is None:
+                return None
+            total += n
+        return total
+
+    def _count(self, f: IO[bytes], i: int) -> int | None:
+        length = self.index_lengths[i]
+        if length > MAX_RECORD_BYTES:
+            return None
+        f.seek(self.starts[i] + self.lengths[i])
+        data = f.read(length)
+        if len(data) != length:
+            return None
+        return _index_messages(data)
+
+
+def _op_name(opcode: int) -> str:
+    return Opcode(opcode).name if opcode in _VALID_OPCODES else f"0x{opcode:02x}"
+
+
+def _index_messages(data: bytes) -> int | None:
+    """Messages listed by the MessageIndex records that ``data`` holds; None if it holds
+    anything else."""
+    n = 0
+    p = 0
+    while p < len(data):
+        if p + _HEAD.size + _INDEX_HEAD.size > len(data):
+            return None
+        op, length = _HEAD.unpack_from(data, p)
+        _cid, entries = _INDEX_HEAD.unpack_from(data, p + _HEAD.size)
+        if op != _OP_MESSAGE_INDEX_R or length != 6 + entries or entries % 16:
+            return None
+        n += entries // 16
+        p += _HEAD.size + length
+    return n
+
+
+class _Framer:
+    """The records of one open file after the magic, in file order, with salvage.
+
+    A record whose framing is impossible (an invalid opcode, a length past the end of the file,
+    a chunk whose lengths disagree, a first record that is not a header) makes the reading
+    resynchronise at the next plausible record; a record too large to read is skipped whole.
+    Each part left out is reported in the :class:`FileStatus` (:meth:`skip_part`, which callers
+    use too for a record that turns out corrupt). Updates ``valid_bytes``, ``complete``,
+    ``error`` and ``resyncs`` of the status.
     """
-    pos = f.tell()
-    if pos < len(MAGIC):
-        status.error = f"truncated inside the file magic ({size} bytes)"
-        return
-    status.valid_bytes = pos
-    first = True
-    while True:
-        head = f.read(_HEAD.size)
-        if len(head) < _HEAD.size:
-            status.error = (
-                f"truncated: no footer, file ends at byte {pos + len(head)}"
-                if head
-                else f"truncated: no footer after byte {pos}"
-            )
+
+    def __init__(self, f: IO[bytes], size: int, status: FileStatus, skip: Set[int]) -> None:
+        self.f = f
+        self.size = size
+        self.status = status
+        self.skip = skip
+        self._index: _Summary | None = None
+        self._index_loaded = False
+        # A lost chunk whose message indexes, if they follow it, say how many messages it held;
+        # and how many of those were read before its records broke.
+        self._pending: SkippedChunk | None = None
+        self._pending_read = 0
+        # The last block scanned for a record head: resynchronising again inside it (a run of
+        # garbage with plausible heads in it) searches it again rather than reading it again.
+        self._block_start = -1
+        self._block = b""
+
+    def index(self) -> _Summary | None:
+        """The file's summary, read the first time something goes wrong."""
+        if not self._index_loaded:
+            self._index_loaded = True
+            try:
+                self._index = _Summary.load(self.f, self.size)
+            except (OSError, *_CORRUPT):
+                self._index = None
+        return self._index
+
+    def skip_part(self, start: int, end: int, reason: str, *, chunk: bool = False,
+                  read: int = 0) -> None:
+        """Report [start, end) as left out; ``chunk``: it held a chunk (or its start), whose
+        message indexes may follow; ``read``: messages of it that were read all the same."""
+        messages = None
+        index = self.index()
+        if index is not None:
+            messages = index.messages_between(self.f, start, end)
+            if messages is not None:
+                messages = max(0, messages - read)
+        entry = SkippedChunk(start, end, messages, reason)
+        st = self.status
+        st.skipped_chunk_count += 1
+        if len(st.skipped_chunks) < _SKIPS_KEPT:
+            st.skipped_chunks.append(entry)
+        if messages is not None:
+            st.lost_messages += messages
+        self._pending = entry if messages is None and chunk else None
+        self._pending_read = read
+
+    def _count_pending(self, record: bytes) -> None:
+        entry = self._pending
+        n = _index_messages(record)
+        if entry is None or n is None:
+            self._pending = None
             return
-        opcode, length = _HEAD.unpack(head)
-        if opcode not in _VALID_OPCODES and opcode < 0x80:
-            # 0x80+ are reserved for user records; anything else here is garbage (e.g. the zeros a
-            # file system leaves after a power cut).
-            status.error = f"corrupt: invalid opcode 0x{opcode:02x} at byte {pos}"
+        already = min(n, self._pending_read)
+        self._pending_read -= already
+        n -= already
+        entry.messages = (entry.messages or 0) + n
+        self.status.lost_messages += n
+
+    def records(self) -> Iterator[_Record]:
+        f, size, status = self.f, self.size, self.status
+        pos = f.tell()
+        if pos < len(MAGIC):
+            status.error = f"truncated inside the file magic ({size} bytes)"
             return
-        if first and opcode != Opcode.HEADER:
-            status.error = f"corrupt: first record is not a header (opcode 0x{opcode:02x})"
-            return
-        first = False
-        end = pos + _HEAD.size + length
-        if end > size:
-            name = Opcode(opcode).name if opcode in _VALID_OPCODES else hex(opcode)
-            status.error = (
-                f"truncated: {name} record at byte {pos} needs {length} bytes, file ends at {size}"
-            )
-            return
-        if opcode in skip:
-            f.seek(length, io.SEEK_CUR)
-            body: bytes | None = None
-        else:
-            body = f.read(length)
-            if len(body) < length:
-                status.error = f"truncated: record at byte {pos} cut short (file shrank?)"
-                return
-        yield _Record(pos, opcode, body)
-        pos = end
         status.valid_bytes = pos
-        if opcode == Opcode.FOOTER:
-            if f.read(len(MAGIC)) == MAGIC:
-                status.valid_bytes = pos + len(MAGIC)
-                status.complete = True
+        first = True
+        while True:
+            f.seek(pos)  # cheap within the read buffer; callers may have moved the file
+            head = f.read(_HEAD.size)
+            if len(head) < _HEAD.size:
+                status.error = (
+                    f"truncated: no footer, file ends at byte {pos + len(head)}"
+                    if head
+                    else f"truncated: no footer after byte {pos}"
+                )
+                return
+            opcode, length = _HEAD.unpack(head)
+            end = pos + _HEAD.size + length
+            chunk = None
+            problem: tuple[str, str] | None = None
+            if opcode not in _VALID_OPCODES and opcode < 0x80:
+                # 0x80+ are reserved for user records; anything else here is garbage (e.g. the
+                # zeros a file system leaves after a power cut).
+                problem = ("corrupt", f"invalid opcode 0x{opcode:02x} at byte {pos}")
+            elif end > size:
+                problem = ("truncated", f"{_op_name(opcode)} record at byte {pos} needs "
+                           f"{length} bytes, file ends at {size}")
+            elif first and opcode != Opcode.HEADER:
+                problem = ("corrupt", f"first record is not a header (opcode 0x{opcode:02x})")
+            elif opcode == _OP_CHUNK_R:
+                chunk = self._chunk_head(length)
+                if chunk is None:
+                    problem = ("corrupt", f"CHUNK record at byte {pos}: its lengths disagree")
+            if problem is not None and not first:
+                repaired = self._repair(pos)
+                if repaired is not None:
+                    chunk, length = repaired
+                    opcode, end, problem = _OP_CHUNK_R, pos + _HEAD.size + length, None
+                    status.repaired += 1
+            if problem is not None:
+                found = self._resync(pos + 1)
+                if found is None:
+                    status.error = f"{problem[0]}: {problem[1]}"
+                    return
+                status.resyncs += 1
+                self.skip_part(pos, found, f"{problem[1]}; resynchronised at byte {found}",
+                               chunk=opcode == _OP_CHUNK_R)
+                first = False
+                pos = found
+                continue
+            first = False
+            if opcode == _OP_MESSAGE_INDEX_R and self._pending is not None:
+                self._count_pending(head + f.read(length) if length <= MAX_RECORD_BYTES else b"")
+                if opcode in self.skip:
+                    pos = status.valid_bytes = end
+                    continue
+                f.seek(pos + _HEAD.size)
+            elif opcode != _OP_MESSAGE_INDEX_R:
+                self._pending = None
+            body: bytes | None = None
+            if chunk is not None:
+                if chunk.usize > MAX_CHUNK_BYTES or chunk.dlen > MAX_CHUNK_BYTES:
+                    self.skip_part(pos, end, f"chunk claims {chunk.usize} bytes uncompressed, "
+                                   f"{chunk.dlen} compressed (limit {MAX_CHUNK_BYTES})",
+                                   chunk=True)
+                elif opcode not in self.skip:
+                    body = f.read(chunk.dlen)
+                    if len(body) < chunk.dlen:
+                        status.error = f"truncated: record at byte {pos} cut short (file shrank?)"
+                        return
+            elif opcode in self.skip:
+                pass
+            elif length > MAX_RECORD_BYTES:
+                self.skip_part(pos, end, f"{_op_name(opcode)} record of {length} bytes "
+                               f"(limit {MAX_RECORD_BYTES})")
             else:
-                status.error = "truncated: footer without closing magic"
-            return
+                body = f.read(length)
+                if len(body) < length:
+                    status.error = f"truncated: record at byte {pos} cut short (file shrank?)"
+                    return
+            yield _Record(pos, opcode, body, end, chunk)
+            pos = end
+            status.valid_bytes = pos
+            if opcode == _OP_FOOTER_R:
+                f.seek(end)
+                if f.read(len(MAGIC)) == MAGIC:
+                    status.valid_bytes = pos + len(MAGIC)
+                    status.complete = True
+                else:
+                    status.error = "truncated: footer without closing magic"
+                return
+
+    def _repair(self, pos: int) -> tuple[_ChunkHead, int] | None:
+        """The head and length of the chunk the summary's chunk index says starts at ``pos``,
+        when the record there has a broken head (a flipped bit in its length or opcode) but the
+        chunk's own lengths agree with the index."""
+        index = self.index()
+        if index is None:
+            return None
+        i = bisect_left(index.starts, pos)
+        if i == len(index.starts) or index.starts[i] != pos:
+            return None
+        length = index.lengths[i] - _HEAD.size
+        self.f.seek(pos + _HEAD.size)
+        chunk = self._chunk_head(length)
+        return None if chunk is None else (chunk, length)
+
+    def _chunk_head(self, length: int) -> _ChunkHead | None:
+        """The head of the chunk record whose 9-byte head was just read; None when its lengths
+        do not add up to ``length`` (the framing is broken). Leaves the file at the data."""
+        b = self.f.read(_CHUNK_HEAD.size)
+        if len(b) < _CHUNK_HEAD.size or length < _CHUNK_HEAD.size + 8:
+            return None
+        start, end, usize, crc, clen = _CHUNK_HEAD.unpack(b)
+        if clen > _MAX_COMPRESSION_NAME or _CHUNK_HEAD.size + clen + 8 > length:
+            return None
+        rest = self.f.read(clen + 8)
+        if len(rest) < clen + 8:
+            return None
+        (dlen,) = _U64.unpack_from(rest, clen)
+        if _CHUNK_HEAD.size + clen + 8 + dlen != length:
+            return None
+        return _ChunkHead(start, end, usize, crc, rest[:clen].decode("utf-8", "replace"), dlen)
+
+    def _resync(self, start: int) -> int | None:
+        """Offset of the next plausible record at or after ``start``, None if there is none."""
+        index = self.index()
+        if index is not None:
+            # A few tries only: when the index points at nothing plausible, it is no help.
+            for p in index.after(start, 3):
+                if self._plausible(p):
+                    return p
+            s = index.summary_start
+            for p in (s - _HEAD.size - 4, s):  # the data end record, or the summary itself
+                if p >= start and self._plausible(p):
+                    return p
+        return self._scan(start)
+
+    def _scan(self, start: int) -> int | None:
+        """Scan forward, one block in memory at a time, for a plausible record head."""
+        q = start
+        while q + _HEAD.size <= self.size:
+            b0 = self._block_start
+            if not (self._block and b0 <= q < b0 + _SCAN_BLOCK):
+                self.f.seek(q)
+                self._block = self.f.read(_SCAN_BLOCK + _HEAD.size - 1)
+                self._block_start = b0 = q
+            for m in _CANDIDATE.finditer(self._block, q - b0):
+                if m.start() >= _SCAN_BLOCK:
+                    break
+                if self._plausible(b0 + m.start()):
+                    return b0 + m.start()
+            q = b0 + _SCAN_BLOCK
+        return None
+
+    def _plausible(self, p: int) -> bool:
+        """Whether a record that the writer puts there starts at ``p``, checked as far as its
+        lengths allow (a chunk's add up, a footer ends the file ...)."""
+        f = self.f
+        f.seek(p)
+        b = f.read(_HEAD.size + _CHUNK_HEAD.size + 16 + 8)
+        if len(b) < _HEAD.size:
+            return False
+        op, length = _HEAD.unpack_from(b)
+        end = p + _HEAD.size + length
+        if end > self.size:
+            return False
+        if op == _OP_CHUNK_R:
+            if len(b) < _HEAD.size + _CHUNK_HEAD.size:
+                return False
+            t0, t1, _usize, _crc, clen = _CHUNK_HEAD.unpack_from(b, _HEAD.size)
+            name_at = _HEAD.size + _CHUNK_HEAD.size
+            if clen > 16 or len(b) < name_at + clen + 8:
+                return False
+            (dlen,) = _U64.unpack_from(b, name_at + clen)
+            return bool(b[name_at : name_at + clen] in _COMPRESSIONS and t0 <= t1
+                        and _CHUNK_HEAD.size + clen + 8 + dlen == length)
+        if op == _OP_MESSAGE_INDEX_R:
+            if len(b) < _HEAD.size + _INDEX_HEAD.size:
+                return False
+            _cid, entries = _INDEX_HEAD.unpack_from(b, _HEAD.size)
+            return bool(length == 6 + entries and entries % 16 == 0)
+        if op == Opcode.METADATA:
+            if length < 8 or len(b) < _HEAD.size + 4:
+                return False
+            (name_length,) = _LEN32.unpack_from(b, _HEAD.size)
+            if 8 + name_length > length:
+                return False
+            f.seek(p + _HEAD.size + 4 + name_length)
+            m = f.read(4)
+            return len(m) == 4 and 8 + name_length + int(_LEN32.unpack(m)[0]) == length
+        if op == _OP_DATA_END_R:
+            return bool(length == 4)
+        if op == _OP_FOOTER_R:
+            f.seek(end)
+            return length == 20 and end + len(MAGIC) == self.size and f.read(8) == MAGIC
+        return False
 
 
-def _chunk_data(body: bytes) -> bytes:
-    """The records of a Chunk record's body, decompressed and CRC checked (as mcap's
-    ``Chunk.read`` + ``breakup_chunk(validate_crc=True)``, without the per-field stream reads)."""
-    if len(body) < _CHUNK_HEAD.size:
-        raise ValueError("chunk record too short")
-    _start, _end, usize, crc, clen = _CHUNK_HEAD.unpack_from(body, 0)
-    off = _CHUNK_HEAD.size
-    compression = str(body[off : off + clen], "utf-8")
-    off += clen
-    if len(body) < off + 8:
-        raise ValueError("chunk record too short")
-    (dlen,) = _U64.unpack_from(body, off)
-    off += 8
-    data = body[off : off + dlen]
-    if len(data) < dlen:
-        raise ValueError("chunk data cut short")
-    if compression == "zstd":
-        out: bytes = zstandard.decompress(data, usize)
-    elif compression == "":
+def _chunk_data(head: _ChunkHead, data: bytes) -> bytes:
+    """The records of a chunk, decompressed into at most its declared size (itself within
+    :data:`MAX_CHUNK_BYTES`) and CRC checked; ValueError or ZstdError when corrupt."""
+    usize = head.usize
+    if head.compression == "zstd":
+        # A frame that declares its size is decompressed into that much: it must be the chunk's.
+        declared = zstandard.frame_content_size(data)
+        if declared not in (-1, usize):
+            raise ValueError(f"zstd frame holds {declared} bytes, the chunk says {usize}")
+        out: bytes = zstandard.decompress(data, max_output_size=usize)
+    elif head.compression == "":
         out = data
+    elif head.compression == "lz4":
+        out = _lz4(data, usize)
     else:
-        chunk = Chunk.read(_stream(body))
-        stream, n = get_chunk_data_stream(chunk, validate_crc=True)
-        return stream.read(n)
-    if crc != 0 and zlib.crc32(out) != crc:
-        raise ValueError(f"chunk CRC mismatch: expected {crc}, got {zlib.crc32(out)}")
+        raise ValueError(f"unknown compression {head.compression!r}")
+    if len(out) != usize:
+        raise ValueError(f"decompressed to {len(out)} bytes, the chunk says {usize}")
+    if head.crc != 0 and zlib.crc32(out) != head.crc:
+        raise ValueError(f"CRC mismatch: expected {head.crc}, got {zlib.crc32(out)}")
+    return out
+
+
+def _lz4(data: bytes, usize: int) -> bytes:
+    try:
+        frame: Any = importlib.import_module("lz4.frame")
+    except ImportError as e:
+        raise ValueError("lz4-compressed, and the lz4 package is not installed") from e
+    d = frame.LZ4FrameDecompressor()
+    try:
+        out: bytes = d.decompress(data, max_length=usize)
+    except RuntimeError as e:  # what lz4 raises for bad data
+        raise ValueError(f"lz4: {e}") from e
+    if not d.eof:
+        raise ValueError(f"lz4 frame holds more than the chunk's {usize} bytes, or is cut")
     return out
 
 
@@ -338,24 +861,76 @@ def _parse_schema(s: Schema) -> tuple[str, str, Mapping[str, Any] | None]:
     parsed: Mapping[str, Any] | None = None
     if s.encoding == "jsonschema":
         try:
-            value = json.loads(s.data)
+            value = _loads(s.data)
             parsed = value if isinstance(value, dict) else None
         except ValueError:
             parsed = None
     return s.name, s.encoding, parsed
 
 
+def _parse_int(s: str) -> int | float:
+    """An integer literal for the standard library's JSON reader, as orjson reads it: past 64
+    bits a float; past the float range, undecodable (``float()`` of it would raise downstream)."""
+    v = int(s)
+    if -(1 << 63) <= v < (1 << 64):
+        return v
+    f = float(s)
+    if math.isinf(f):
+        raise ValueError(f"integer of {len(s)} digits is beyond the float range")
+    return f
+
+
+def _too_deep(value: object) -> bool:
+    """Whether ``value`` nests lists and objects deeper than :data:`MAX_JSON_DEPTH`."""
+    stack: list[tuple[object, int]] = [(value, 1)]
+    while stack:
+        v, depth = stack.pop()
+        if depth > MAX_JSON_DEPTH:
+            return True
+        items = v.values() if type(v) is dict else v if type(v) is list else ()
+        for x in items:  # type: ignore[union-attr]
+            if type(x) is dict or type(x) is list:
+                stack.append((x, depth + 1))
+    return False
+
+
 def _loads(data: bytes) -> Any:
     """A message's JSON: orjson (the common case, several times faster), the standard library
-    for what orjson refuses and JSON readers commonly accept (integers past 64 bits, NaN)."""
+    for what orjson refuses and JSON readers commonly accept (NaN, lone surrogates); ValueError
+    for what is not JSON, nests past :data:`MAX_JSON_DEPTH` or holds an integer past the float
+    range."""
     try:
-        return orjson.loads(data)
+        value = orjson.loads(data)
     except ValueError:
-        return json.loads(data)
+        try:
+            value = json.loads(data, parse_int=_parse_int)
+        except RecursionError:
+            raise ValueError("JSON nested too deep") from None
+    # Counting brackets is cheap and bounds the depth: only a message with many is walked.
+    if data.count(b"[") + data.count(b"{") > MAX_JSON_DEPTH and _too_deep(value):
+        raise ValueError(f"JSON nested deeper than {MAX_JSON_DEPTH}")
+    return value
 
 
 # What a channel's messages get (from its topic, encoding and schema).
 _LEAVE_OUT, _SKIP, _JSON, _RAW = 0, 1, 2, 3
+
+_Inner = tuple[int, int, int, int, bytes] | Schema | Channel
+#: What is not decoded while reading messages: everything after the data section is index and
+#: summary (a chunk's message indexes are read only when the chunk was lost, to count them).
+_SKIP_WHEN_READING: Final = frozenset(
+    {
+        Opcode.MESSAGE_INDEX,
+        Opcode.CHUNK_INDEX,
+        Opcode.ATTACHMENT,
+        Opcode.ATTACHMENT_INDEX,
+        Opcode.METADATA_INDEX,
+        Opcode.STATISTICS,
+        Opcode.SUMMARY_OFFSET,
+        Opcode.METADATA,
+        *range(0x80, 0x100),  # user records
+    }
+)
 
 
 class _FileReader:
@@ -374,6 +949,22 @@ class _FileReader:
         self.schemas: dict[int, tuple[str, str, Mapping[str, Any] | None]] = {}
         self.channels: dict[int, ChannelInfo] = {}
         self._kinds: dict[int, tuple[ChannelInfo, int]] = {}
+        self._framer: _Framer | None = None
+        self._summary_read = False
+
+    def _from_summary(self, channel_id: int) -> tuple[ChannelInfo, int] | None:
+        """A channel not met in the data section (the chunk with it was lost), from the
+        summary's copy of the schemas and channels when there is a sound one."""
+        if not self._summary_read and self._framer is not None:
+            self._summary_read = True
+            summary = self._framer.index()
+            if summary is not None:
+                for s in summary.schemas:
+                    self.schemas.setdefault(s.id, _parse_schema(s))
+                for c in summary.channels:
+                    if c.id not in self._kinds:
+                        self._channel(c)
+        return self._kinds.get(channel_id)
 
     def _channel(self, c: Channel) -> None:
         name, enc, parsed = self.schemas.get(c.schema_id, ("", "", None))
@@ -399,7 +990,10 @@ class _FileReader:
         status = self.status
         known = self._kinds.get(channel_id)
         if known is None:
+            known = self._from_summary(channel_id)
+        if known is None:
             status.skipped += 1
+            status.undecodable += 1
             return None
         ch, kind = known
         if kind == _LEAVE_OUT:
@@ -416,11 +1010,12 @@ class _FileReader:
             try:
                 value = _loads(data)
             except ValueError:
-                status.skipped += 1
-                return None
-            if not isinstance(value, dict):
-                status.skipped += 1
-                return None
+                value = None
+        # Times are int64 ns everywhere downstream (numpy arrays among them).
+        if type(value) is not dict or t > _I64_MAX or publish_time > _I64_MAX:
+            status.skipped += 1
+            status.undecodable += 1
+            return None
         status.messages += 1
         first = status.first_log_time_ns
         if first is None or t < first:
@@ -434,65 +1029,60 @@ class _FileReader:
         )
 
     @staticmethod
-    def _inner(data: bytes) -> list[tuple[int, int, int, int, bytes] | Schema | Channel]:
+    def _inner(data: bytes) -> tuple[list[_Inner], str | None]:
         """The records of a decompressed chunk; messages as (channel, sequence, log time,
-        publish time, data). Raises on a record that does not fit (the chunk is corrupt)."""
-        out: list[tuple[int, int, int, int, bytes] | Schema | Channel] = []
+        publish time, data). Stops at a record that does not fit or parse, and says why."""
+        out: list[_Inner] = []
         n = len(data)
         pos = 0
         head = _HEAD.unpack_from
         mhead = _MESSAGE_HEAD.unpack_from
-        while pos < n:
-            op, length = head(data, pos)
-            start = pos + 9
-            end = start + length
-            if end > n:
-                raise ValueError(f"record in chunk at {pos} needs {length} bytes, chunk ends")
-            if op == _OP_MESSAGE:
-                if length < 22:
-                    raise ValueError(f"message in chunk at {pos} too short ({length} bytes)")
-                cid, seq, t, pub = mhead(data, start)
-                out.append((cid, seq, t, pub, data[start + 22 : end]))
-            elif op == _OP_CHANNEL:
-                out.append(Channel.read(_stream(data[start:end])))
-            elif op == _OP_SCHEMA:
-                out.append(Schema.read(_stream(data[start:end])))
-            pos = end
-        return out
+        try:
+            while pos < n:
+                op, length = head(data, pos)
+                start = pos + 9
+                end = start + length
+                if end > n:
+                    return out, f"record at chunk byte {pos} needs {length} bytes, chunk ends"
+                if op == _OP_MESSAGE:
+                    if length < 22:
+                        return out, f"message at chunk byte {pos} too short ({length} bytes)"
+                    cid, seq, t, pub = mhead(data, start)
+                    out.append((cid, seq, t, pub, data[start + 22 : end]))
+                elif op == _OP_CHANNEL:
+                    out.append(Channel.read(_stream(data[start:end])))
+                elif op == _OP_SCHEMA:
+                    out.append(Schema.read(_stream(data[start:end])))
+                elif op not in _VALID_OPCODES and op < 0x80:
+                    # e.g. zeros: 9 bytes a record, millions of them in a chunk
+                    return out, f"invalid opcode 0x{op:02x} at chunk byte {pos}"
+                pos = end
+        except _CORRUPT as e:
+            return out, f"record at chunk byte {pos}: {e or type(e).__name__}"
+        return out, None
 
     def __iter__(self) -> Generator[DecodedMessage, None, None]:
         yield from self._read()
-        # Read to its end (not closed early): report a salvaged file once.
-        if self.on_truncated is not None and self.status.truncated:
+        # Read to its end (not closed early): report a damaged file once.
+        if self.on_truncated is not None and self.status.damaged:
             self.on_truncated(self.status)
 
     def _read(self) -> Generator[DecodedMessage, None, None]:
         status = self.status
         f, status.size = _open_checked(self.path)
-        # Everything after the data section is index and summary: nothing to decode.
-        skip = frozenset(
-            {
-                Opcode.MESSAGE_INDEX,
-                Opcode.CHUNK_INDEX,
-                Opcode.ATTACHMENT,
-                Opcode.ATTACHMENT_INDEX,
-                Opcode.METADATA_INDEX,
-                Opcode.STATISTICS,
-                Opcode.SUMMARY_OFFSET,
-                Opcode.METADATA,
-            }
-        )
+        framer = self._framer = _Framer(f, status.size, status, _SKIP_WHEN_READING)
         try:
-            for rec in _records(f, status.size, status, skip):
+            for rec in framer.records():
                 body = rec.body
                 if body is None:
                     continue
                 op = rec.opcode
+                inner: list[_Inner]
+                why: str | None = None
                 try:
-                    inner: list[tuple[int, int, int, int, bytes] | Schema | Channel]
-                    if op == Opcode.CHUNK:
+                    if rec.chunk is not None:
                         # CRC checked: a chunk torn by a crash or bit rot is not half-decoded.
-                        inner = self._inner(_chunk_data(body))
+                        inner, why = self._inner(_chunk_data(rec.chunk, body))
                     elif op == Opcode.MESSAGE:
                         m = Message.read(_stream(body), len(body))
                         inner = [(m.channel_id, m.sequence, m.log_time, m.publish_time, m.data)]
@@ -506,12 +1096,14 @@ class _FileReader:
                     else:
                         continue
                 except _CORRUPT as e:
-                    status.valid_bytes = rec.offset
-                    status.complete = False
-                    status.error = f"corrupt: record at byte {rec.offset}: {e}"
-                    return
+                    what = "chunk" if rec.chunk is not None else f"{_op_name(op)} record"
+                    framer.skip_part(rec.offset, rec.end, f"{what}: {e or type(e).__name__}",
+                                     chunk=rec.chunk is not None)
+                    continue
+                n_read = 0
                 for r in inner:
                     if type(r) is tuple:
+                        n_read += 1
                         out = self._message(*r)
                         if out is not None:
                             yield out
@@ -519,22 +1111,32 @@ class _FileReader:
                         self.schemas[r.id] = _parse_schema(r)
                     elif isinstance(r, Channel):
                         self._channel(r)
+                if why is not None:
+                    framer.skip_part(rec.offset, rec.end, f"chunk records broken: {why} "
+                                     f"({n_read} messages before it read)", chunk=True,
+                                     read=n_read)
         finally:
             f.close()
             status.done = True
 
 
 def _reorder(
-    messages: Iterable[DecodedMessage], window_ns: int
+    messages: Iterable[DecodedMessage], window_ns: int, status: FileStatus,
+    max_held: int = REORDER_MAX_MESSAGES,
 ) -> Generator[tuple[int, int, DecodedMessage], None, None]:
-    """Put a file's messages in log-time order, holding back at most ``window_ns`` of them.
+    """Put a file's messages in log-time order, holding back at most ``window_ns`` of them and
+    never more than ``max_held``.
 
     Messages are written in submission order, which differs from log-time order by at most the
     submitters' latency: a heap of the last ``window_ns`` of messages sorts that out in bounded
-    memory. A message later than the window is yielded late rather than lost.
+    memory. A message later than the window is yielded late rather than lost; past ``max_held``
+    (a burst at one time stamp, a hostile file) the oldest is let out early. Both are counted in
+    ``status`` (``out_of_order``, ``reorder_forced``).
     """
     heap: list[tuple[int, int, DecodedMessage]] = []
     newest: int | None = None
+    last_out = -1
+    pop = heapq.heappop
     for order, m in enumerate(messages):
         t = m.log_time_ns
         heapq.heappush(heap, (t, order, m))
@@ -542,28 +1144,44 @@ def _reorder(
             newest = t
         limit = newest - window_ns
         while heap and heap[0][0] <= limit:
-            yield heapq.heappop(heap)
+            item = pop(heap)
+            if item[0] < last_out:
+                status.out_of_order += 1
+            else:
+                last_out = item[0]
+            yield item
+        if len(heap) > max_held:
+            status.reorder_forced += 1
+            item = pop(heap)
+            if item[0] < last_out:
+                status.out_of_order += 1
+            else:
+                last_out = item[0]
+            yield item
     while heap:
-        yield heapq.heappop(heap)
+        item = pop(heap)
+        if item[0] < last_out:
+            status.out_of_order += 1
+        else:
+            last_out = item[0]
+        yield item
 
 
 def _first_time(path: Path) -> int | None:
     """The log time the file's data starts at: its first chunk's start, or its first message's.
 
-    Only record headers are read, so probing many files is cheap. RecordingError if not MCAP.
+    Only record heads are read, so probing many files is cheap. RecordingError if not MCAP.
     """
     f, size = _open_checked(path)
     status = FileStatus(path)
     try:
-        every = frozenset(int(o) for o in Opcode) - {Opcode.CHUNK, Opcode.MESSAGE}
-        for rec in _records(f, size, status, every | frozenset(range(0x80, 0x100))):
-            if rec.body is None:
-                if rec.opcode == Opcode.DATA_END:
-                    return None
-                continue
-            if rec.opcode == Opcode.CHUNK and len(rec.body) >= 8:
-                return int(_U64.unpack_from(rec.body, 0)[0])
-            if rec.opcode == Opcode.MESSAGE and len(rec.body) >= 22:
+        skip = frozenset(range(0x100)) - {Opcode.MESSAGE}
+        for rec in _Framer(f, size, status, skip).records():
+            if rec.opcode == Opcode.DATA_END:
+                return None
+            if rec.chunk is not None:
+                return rec.chunk.start_ns
+            if rec.opcode == Opcode.MESSAGE and rec.body is not None and len(rec.body) >= 22:
                 return int(_U64.unpack_from(rec.body, 6)[0])
         return None
     finally:
@@ -585,14 +1203,21 @@ class MessageStream(Iterator[DecodedMessage]):
         topics: frozenset[str] | None,
         reorder_window_ns: int,
         on_truncated: Callable[[FileStatus], None] | None = None,
+        reorder_max_messages: int = REORDER_MAX_MESSAGES,
     ) -> None:
         self.files = [FileStatus(p) for p in paths]
         self._topics = topics
         self._on_truncated = on_truncated
         self._window = reorder_window_ns
+        self._max_held = reorder_max_messages
         # Probe all files now: a file that is not MCAP fails the call, not the middle of a replay.
         self._starts = [_first_time(p) for p in paths]
         self._gen = self._merge()
+
+    def _file(self, i: int) -> Generator[tuple[int, int, DecodedMessage], None, None]:
+        st = self.files[i]
+        return _reorder(_FileReader(st, self._topics, self._on_truncated), self._window, st,
+                        self._max_held)
 
     def _merge(self) -> Generator[DecodedMessage, None, None]:
         # One heap holds files not opened yet (keyed by their start time, order -1) and the next
@@ -612,19 +1237,14 @@ class MessageStream(Iterator[DecodedMessage]):
             if len(heap) == 1:
                 # One file with data: its reordered messages are the merge (no heap needed).
                 i = heap.pop()[1]
-                it = its[i] = _reorder(
-                    _FileReader(self.files[i], self._topics, self._on_truncated), self._window
-                )
+                it = its[i] = self._file(i)
                 for _t, _order, m1 in it:
                     yield m1
                 its.pop(i, None)
             while heap:
                 _t, i, _order, m = heapq.heappop(heap)
                 if m is None:
-                    it = _reorder(
-                        _FileReader(self.files[i], self._topics, self._on_truncated), self._window
-                    )
-                    its[i] = it
+                    it = its[i] = self._file(i)
                 else:
                     yield m
                     it = its[i]
@@ -659,6 +1279,11 @@ class MessageStream(Iterator[DecodedMessage]):
         """True when any file read so far was salvaged rather than complete."""
         return any(s.done and s.truncated for s in self.files)
 
+    @property
+    def damaged(self) -> bool:
+        """True when anything was lost in a file read so far (see :attr:`FileStatus.damaged`)."""
+        return any(s.done and s.damaged for s in self.files)
+
 
 def _paths(paths: PathLike | Iterable[PathLike]) -> list[Path]:
     if isinstance(paths, str | os.PathLike):
@@ -671,6 +1296,7 @@ def iter_messages(
     topics: Iterable[str] | None = None,
     *,
     reorder_window_s: float = 10.0,
+    reorder_max_messages: int = REORDER_MAX_MESSAGES,
     on_truncated: Callable[[FileStatus], None] | None = None,
 ) -> MessageStream:
     """Decoded messages of one or more MCAP files, merged in log-time order, streaming.
@@ -683,29 +1309,36 @@ def iter_messages(
         Only these topics (all by default).
     reorder_window_s : float
         How far back a file's messages may be out of log-time order and still be sorted (the
-        recorder writes in submission order). Memory grows with this window times the message rate.
+        recorder writes in submission order). Memory grows with this window times the message
+        rate, up to ``reorder_max_messages``.
+    reorder_max_messages : int
+        The most messages of one file held back for sorting; past it the oldest goes out early
+        (counted in :attr:`FileStatus.reorder_forced`).
     on_truncated : callable, optional
-        Called with the :class:`FileStatus` of each file found truncated (or corrupt), once that
-        file has been read as far as it goes.
+        Called with the :class:`FileStatus` of each damaged file (truncated, a part skipped or a
+        message undecodable: :attr:`FileStatus.damaged`), once that file has been read as far
+        as it goes; :meth:`FileStatus.summary` says what happened in one line.
 
     Returns
     -------
     MessageStream
         An iterator of :class:`DecodedMessage`; its ``files`` say, per file, whether it was
-        truncated and how far it was read. Ties in log time keep file order, then write order.
+        truncated, what was skipped and how far it was read. Ties in log time keep file order,
+        then write order.
 
     Raises
     ------
     RecordingError
-        At once, when a file cannot be opened or is not MCAP at all. A truncated or partly corrupt
-        file never raises: it is read as far as it goes.
+        At once, when a path is not a regular file, cannot be opened or is not MCAP at all. A
+        truncated or partly corrupt file never raises: it is read as far as it goes.
     """
     wanted = None if topics is None else frozenset([topics] if isinstance(topics, str) else topics)
-    return MessageStream(_paths(paths), wanted, int(reorder_window_s * 1e9), on_truncated)
+    return MessageStream(_paths(paths), wanted, int(reorder_window_s * 1e9), on_truncated,
+                         max(1, int(reorder_max_messages)))
 
 
 def read_file_metadata(path: PathLike) -> dict[str, dict[str, str]]:
-    """The file's Metadata records by name (the first of each name); works on truncated files.
+    """The file's Metadata records by name (the first of each name); works on damaged files.
 
     Parameters
     ----------
@@ -715,12 +1348,13 @@ def read_file_metadata(path: PathLike) -> dict[str, dict[str, str]]:
     Returns
     -------
     dict
-        e.g. ``{"gateway.config": {"toml": ..., "path": ..., "version": ...}, ...}``.
+        e.g. ``{"gateway.config": {"toml": ..., "path": ..., "version": ...}, ...}``; a corrupt
+        record is left out.
 
     Raises
     ------
     RecordingError
-        When the file is not MCAP at all.
+        When the path is not a regular file or not MCAP at all.
     """
     p = Path(path)
     f, size = _open_checked(p)
@@ -728,7 +1362,7 @@ def read_file_metadata(path: PathLike) -> dict[str, dict[str, str]]:
     out: dict[str, dict[str, str]] = {}
     try:
         skip = frozenset(range(0x100)) - {Opcode.METADATA, Opcode.DATA_END}
-        for rec in _records(f, size, status, skip):
+        for rec in _Framer(f, size, status, skip).records():
             if rec.opcode == Opcode.DATA_END:
                 break  # the summary holds only an index of the same records
             if rec.body is None:
@@ -736,7 +1370,7 @@ def read_file_metadata(path: PathLike) -> dict[str, dict[str, str]]:
             try:
                 md = Metadata.read(_stream(rec.body))
             except _CORRUPT:
-                break
+                continue
             out.setdefault(md.name, dict(md.metadata))
     finally:
         f.close()

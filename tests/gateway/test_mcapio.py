@@ -120,20 +120,22 @@ def test_messages_of_complete_chunks_survive_a_cut_in_the_next_chunk(tmp_path: P
     assert read_numbers(cut)[0] == got
 
 
-def test_corrupt_chunk_stops_reading_there(tmp_path: Path) -> None:
+def test_corrupt_chunk_is_skipped_and_reading_goes_on(tmp_path: Path) -> None:
     path = record_file(tmp_path / "rec", 400)
     data = bytearray(path.read_bytes())
     start, length = chunk_offsets(path)[2]
-    before = bytes(data[:start])
     data[start + length - 10] ^= 0xFF  # a flipped byte in the compressed data
     bad = tmp_path / "bad.mcap"
     bad.write_bytes(data)
     got, st = read_numbers(bad)
-    ref = tmp_path / "ref.mcap"
-    ref.write_bytes(before)
-    assert got == read_numbers(ref)[0]
-    assert st.truncated and st.error is not None and st.error.startswith("corrupt")
-    assert st.valid_bytes == start
+    full = read_numbers(path)[0]
+    # the chunk's messages, and only those, are missing; the file was read to its footer
+    assert 0 < len(got) < len(full) and got == sorted(got)
+    assert st.complete and st.error is None and st.valid_bytes == st.size
+    [skip] = st.skipped_chunks
+    assert (skip.start, skip.end) == (start, start + length)
+    assert skip.messages == len(full) - len(got) == st.lost_messages
+    assert skip.reason.startswith("chunk")
 
 
 def test_zero_filled_tail_after_a_power_cut(tmp_path: Path) -> None:
