@@ -8,7 +8,9 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import contextlib
 import logging
+import math
 import os
 import sys
 from collections.abc import Coroutine, Sequence
@@ -16,6 +18,7 @@ from typing import Any, TypeVar
 
 from gateway import __version__
 from gateway.errors import ConfigError, GatewayError
+from gateway.outpath import UsageError
 
 _T = TypeVar("_T")
 
@@ -92,28 +95,46 @@ def _cmd_inspect(args: argparse.Namespace) -> int:
 def _cmd_replay(args: argparse.Namespace) -> int:
     from pathlib import Path
 
+    from gateway.clock import iso_utc
     from gateway.config import load_config
+    from gateway.outpath import check_output
     from gateway.processing import processors_for
     from gateway.replay import replay
 
-    cfg = load_config(args.config) if args.config else None
     speed = None if args.fast or args.speed is None else args.speed
-    if speed is not None and speed <= 0:
-        raise ConfigError("<command line>", "--speed", "must be greater than 0")
-    st = replay([Path(f) for f in args.files], Path(args.output) if args.output else None, cfg,
-                speed=speed, processors_factory=processors_for)
+    if speed is not None and not (math.isfinite(speed) and speed > 0):
+        raise ConfigError("<command line>", "--speed", "must be a finite number greater than 0")
+    # Before anything is opened: the output must not be an input (nor the config).
+    out = None
+    if args.output is not None:
+        out = check_output(args.output, [*args.files, *([args.config] if args.config else [])])
+    cfg = load_config(args.config) if args.config else None
+    try:
+        st = replay([Path(f) for f in args.files], out, cfg, speed=speed,
+                    processors_factory=processors_for)
+    except OSError as e:  # the output cannot be written (permissions, disk full)
+        print(f"gateway replay: {e}", file=sys.stderr)
+        return 1
     for name, t, gap in st.gaps:
-        from gateway.clock import iso_utc
-
         print(f"gap: {name} silent for {gap:.1f} s before {iso_utc(t)}", file=sys.stderr)
     for what in st.truncated:
         print(f"truncated: {what}; replayed as far as it goes", file=sys.stderr)
+    for (name, reason), n in st.skipped.items():
+        print(f"skipped: {name}: {n} raw message{'s' if n != 1 else ''} ({reason})",
+              file=sys.stderr)
+    for what in st.damaged:
+        print(f"damaged: {what}; the rest replayed", file=sys.stderr)
     return 0
 
 
 def _cmd_import(args: argparse.Namespace) -> int:
     from gateway.importer import main_import
+    from gateway.outpath import check_output
 
+    # SENSOR=LOG: a malformed assignment is the importer's to report; the logs and the config
+    # must survive a wrong -o either way.
+    logs = [a.partition("=")[2] for a in args.assignments if a.partition("=")[2]]
+    check_output(args.output, [*logs, args.config])
     return main_import(args)
 
 
@@ -169,11 +190,14 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("files", nargs="+", metavar="FILE.mcap")
     rp.add_argument("-c", "--config", default=None,
                     help="config to use instead of the one stored in the recording")
-    rp.add_argument("-o", "--output", default=None, metavar="OUT.mcap")
+    rp.add_argument("-o", "--output", default=None, metavar="OUT.mcap",
+                    help="the file to write (replaced if it exists; never one of the inputs, "
+                         "the config or a directory)")
     pace = rp.add_mutually_exclusive_group()
     pace.add_argument("--fast", action="store_true", help="as fast as possible (default)")
     pace.add_argument("--speed", type=float, default=None, metavar="X",
-                      help="paced at X times real time")
+                      help="paced at X times real time; a silence or jump in the recording "
+                           "longer than the gap threshold (5 s) is a gap, waited for 5/X s only")
     rp.set_defaults(func=_cmd_replay)
 
     im = sub.add_parser("import", help="timestamped logs of other tools (OpenRVDAS lines, "
@@ -186,7 +210,10 @@ def build_parser() -> argparse.ArgumentParser:
     rr = sub.add_parser("report", help="the paper's Fig. 3 for a recording: Hs, Tp, direction "
                                        "against the truth, spectra (needs matplotlib)")
     rr.add_argument("files", nargs="+", metavar="FILE.mcap")
-    rr.add_argument("-o", "--output", default="report.png", metavar="REPORT.png")
+    rr.add_argument("-o", "--output", default="report.png", metavar="REPORT.png",
+                    help="the image to write (default report.png); its suffix picks the format "
+                         "(.png, .pdf, .svg, ... as matplotlib writes them); a file, not a "
+                         "directory")
     rr.set_defaults(func=_cmd_report)
 
     d = sub.add_parser("demo", help="simulated devices on virtual serial ports, the daemon on "
@@ -223,13 +250,38 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _safe_streams() -> None:
+    """Text a recording or a log carries (a lone surrogate, a character the terminal's encoding
+    lacks) is printed escaped, never a UnicodeEncodeError."""
+    for stream in (sys.stdout, sys.stderr):
+        reconfigure = getattr(stream, "reconfigure", None)
+        if callable(reconfigure):
+            reconfigure(errors="backslashreplace")
+
+
+def _stdout_gone() -> int:
+    """``gateway inspect ... | head``: the reader left. Point stdout at /dev/null so that the
+    interpreter's last flush does not raise again, and end quietly."""
+    with contextlib.suppress(OSError, ValueError):
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    return 1
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    _safe_streams()
     parser = build_parser()
     args = parser.parse_args(argv)
     setup_logging(args.log_level)
     try:
         rc: int = args.func(args)
+        sys.stdout.flush()  # here, where a closed pipe is caught, not at the interpreter's exit
         return rc
+    except BrokenPipeError:
+        return _stdout_gone()
+    except UsageError as e:
+        print(f"gateway {args.command}: {e}", file=sys.stderr)
+        return 2
     except ConfigError as e:
         print(f"gateway: config error: {e}", file=sys.stderr)
         return 2

@@ -12,6 +12,19 @@ byte-identical file. Memory is bounded: messages stream through, nothing is coll
 
 Gaps (a raw topic silent for longer than ``gap_s``) are reported and written to
 ``/gateway/events``; they are never bridged: the driver's partial state is reset across them.
+
+Hostile input: a raw message that cannot be a frame (``data`` not base64, a CAN ``id`` that is
+not a 29-bit integer, a log time so early that removing the sensor's latency would make it
+negative, or at or past 2^63 ns, which the reader leaves out already) is skipped, counted in
+:attr:`ReplayStats.skipped` and written to ``/gateway/events`` as a ``skipped`` event; the rest
+of the recording goes on. What the reader left out of a file (corrupt chunks, undecodable
+messages: :class:`~gateway.mcapio.FileStatus`) is in :attr:`ReplayStats.damaged` and a
+``damaged`` event once the file is read.
+
+Pacing (``speed``): the wait before a raw message is its interval since the previous one divided
+by ``speed``, an interval longer than ``gap_s`` counting as ``gap_s``: a silence or a jump in the
+recorded times (a gap, reported as such) costs at most ``gap_s / speed`` of waiting, never the
+jump itself.
 """
 
 from __future__ import annotations
@@ -30,7 +43,14 @@ from gateway.bus import Bus
 from gateway.clock import FixedOffsetClock, iso_utc
 from gateway.config import GatewayConfig, parse_config
 from gateway.errors import ConfigError, RecordingError
-from gateway.mcapio import DecodedMessage, McapWriter, iter_messages, read_file_metadata
+from gateway.mcapio import (
+    DecodedMessage,
+    FileStatus,
+    McapWriter,
+    iter_messages,
+    read_file_metadata,
+)
+from gateway.outpath import check_output
 from gateway.pipeline import SensorPipeline
 from gateway.samples import Record, Sample
 from gateway.schemas import DRAFT, SCHEMAS
@@ -120,6 +140,12 @@ class ReplayStats:
     records_out: int = 0
     gaps: list[tuple[str, int, float]] = field(default_factory=list)  # (sensor, t_ns, gap_s)
     truncated: list[str] = field(default_factory=list)
+    #: raw messages left out, by (sensor, reason)
+    skipped: dict[tuple[str, str], int] = field(default_factory=dict)
+    #: per damaged input, what the reader left out (skipped parts, undecodable messages)
+    damaged: list[str] = field(default_factory=list)
+    #: how reading each input went, once replay is done
+    files: list[FileStatus] = field(default_factory=list)
     first_ns: int | None = None
     last_ns: int | None = None
     wall_s: float = 0.0
@@ -207,13 +233,16 @@ class Replayer:
             # The raw records would be left out of OUT (see to_sink): not made at all.
             self.pipelines[s.name].record_raw = False
         self._last: dict[str, int] = {}
+        self._damaged: list[tuple[FileStatus, list[str]]] = []
 
     #: topics copied from the input to the output as they are (the simulator's truth, so that a
     #: replayed file can be compared with it)
     PASS_THROUGH = ("/truth/",)
 
     def finish(self) -> None:
-        """End of input: processors with a ``finish()`` emit what they still hold."""
+        """End of input: processors with a ``finish()`` emit what they still hold; then an event
+        per damaged file, at the last raw time replayed (the reader reports a file once it has
+        read it, before its last messages are out of the reordering)."""
         for p in self.processors:
             fin = getattr(p, "finish", None)
             if fin is not None:
@@ -221,6 +250,15 @@ class Replayer:
                 if recs:
                     self.stats.records_out += len(recs)
                     self._sink(recs)
+        for fs, lost in self._damaged:
+            t = self.stats.last_ns
+            if t is None:
+                t = min(fs.last_log_time_ns or 0, _TIME_LIMIT_NS - 1)
+            self._sink([Record("/gateway/events", "gateway.Event", t, t, {
+                "kind": "damaged", "detail": f"{fs.path.name}: {'; '.join(lost)}",
+                "skipped_parts": fs.skipped_chunk_count, "lost_messages": fs.lost_messages,
+                "skipped_messages": fs.skipped})])
+        self._damaged.clear()
 
     def feed(self, m: DecodedMessage) -> None:
         """One recorded message; ``/raw/<sensor>`` of configured sensors go through the drivers,
@@ -235,8 +273,24 @@ class Replayer:
         if p is None:
             return
         st = self.stats
-        st.messages_in += 1
         t = m.log_time_ns
+        # Everything downstream holds times in int64 ns and subtracts the latency from them.
+        if t >= _TIME_LIMIT_NS or t < p.latency_ns:
+            self._skip(name, t, "log time out of range" if t >= _TIME_LIMIT_NS
+                       else "log time earlier than the sensor's latency")
+            return
+        try:
+            data = m.raw_bytes()
+        except RecordingError:
+            self._skip(name, t, "'data' is not base64")
+            return
+        can_id: int | None = None
+        if "id" in m.message:
+            can_id = _can_id(m.message["id"])
+            if can_id is None:
+                self._skip(name, t, "'id' is not a 29-bit CAN identifier")
+                return
+        st.messages_in += 1
         if st.first_ns is None:
             st.first_ns = t
         st.last_ns = t
@@ -250,13 +304,69 @@ class Replayer:
                 "gap_s": round(gap, 3)})])
         self._last[name] = t
         st.frames[name] = st.frames.get(name, 0) + 1
-        data = m.raw_bytes()
-        if "id" in m.message:
+        if can_id is not None:
             on_can = getattr(p, "on_can", None)
             if on_can is not None:
-                on_can(int(m.message["id"]), data, t)
+                on_can(can_id, data, t)
             return
         p.on_data(data, t)
+
+    def damaged_file(self, fs: FileStatus) -> None:
+        """A file read as far as it goes with parts left out (the reader's report, once it is
+        read): in the summary, and a ``damaged`` event written by :meth:`finish`."""
+        st = self.stats
+        if fs.truncated:
+            st.truncated.append(f"{fs.path.name}: {fs.error or 'no footer'} "
+                                f"(read {fs.valid_bytes} of {fs.size} bytes)")
+        lost = _damage(fs)
+        if lost:
+            st.damaged.append(f"{fs.path.name}: {'; '.join(lost)}")
+            self._damaged.append((fs, lost))
+
+    def _skip(self, name: str, t: int, reason: str) -> None:
+        """A raw message that cannot be a frame: counted, and an event at its time (the last
+        representable one when its own is past it; the recording is in time order, so that is
+        where it sorts)."""
+        key = (name, reason)
+        self.stats.skipped[key] = self.stats.skipped.get(key, 0) + 1
+        t_event = min(t, _TIME_LIMIT_NS - 1)
+        self._sink([Record("/gateway/events", "gateway.Event", t_event, t_event, {
+            "kind": "skipped", "sensor": name, "detail": f"raw message skipped: {reason}"})])
+
+
+def _damage(fs: FileStatus, limit: int = 3) -> list[str]:
+    """What the reader left out of a file besides a truncated end (reported on its own), one
+    item each: the skipped parts (the first ``limit``), the undecodable messages, the messages
+    of channels that are not JSON."""
+    out = [f"skipped {c}" for c in fs.skipped_chunks[:limit]]
+    if fs.skipped_chunk_count > limit:
+        out.append(f"{fs.skipped_chunk_count - limit} more parts skipped "
+                   f"({fs.lost_messages} messages known lost in all)")
+    if fs.undecodable:
+        out.append(f"{fs.undecodable} undecodable message{'s' if fs.undecodable != 1 else ''}")
+    other = fs.skipped - fs.undecodable
+    if other > 0:
+        out.append(f"{other} message{'s' if other != 1 else ''} of channels that are not JSON")
+    return out
+
+
+#: Times at or past this (2^63 ns, the year 2262) do not fit the int64 ns used everywhere.
+_TIME_LIMIT_NS = 1 << 63
+_CAN_ID_LIMIT = 1 << 29
+
+
+def _can_id(v: object) -> int | None:
+    """The 29-bit identifier of a recorded CAN frame, or None when ``v`` is not one (a string,
+    a list, null, a non-integral or out-of-range number; JSON may give an integral float)."""
+    if isinstance(v, bool):
+        return None
+    if isinstance(v, float):
+        if not v.is_integer():  # NaN and the infinities included
+            return None
+        v = int(v)
+    if isinstance(v, int) and 0 <= v < _CAN_ID_LIMIT:
+        return v
+    return None
 
 
 def _progress(stats: ReplayStats, t0: float, final: bool = False) -> None:
@@ -277,12 +387,17 @@ def replay(paths: Sequence[Path], out: Path | None, cfg: GatewayConfig | None = 
 
     Raises
     ------
+    UsageError
+        ``out`` is one of ``paths`` (or the config file), or a directory: checked before
+        anything is read or written.
     ConfigError
         ``cfg`` names sensors the recording does not have, or misses some it has.
     RecordingError
         A file is not MCAP, or there is no stored config and none was given.
     """
     paths = [Path(p) for p in paths]
+    if out is not None:
+        check_output(out, [*paths, *([cfg.path] if cfg is not None and cfg.path else [])])
     stored = config_of_recording(paths) if cfg is None else None
     if cfg is None:
         assert stored is not None
@@ -300,12 +415,23 @@ def replay(paths: Sequence[Path], out: Path | None, cfg: GatewayConfig | None = 
                 parts.append(f"recorded but not configured: {', '.join(extra)}")
             raise ConfigError(cfg.path, "sensors", "sensor names do not match the recording ("
                               + "; ".join(parts) + ")")
+    from gateway.sim.truth import TRUTH_TOPICS
+
+    # Only what replay uses is decoded: the raw topics of the configured sensors and the truth.
+    wanted = [f"/raw/{s.name}" for s in cfg.sensors] + list(TRUTH_TOPICS)
+    # Opened (every file probed) before the output is: an input that is not MCAP leaves no
+    # output behind. The reader reports damaged files once ``rp`` exists.
+    stream = iter_messages(paths, wanted, on_truncated=lambda fs: rp.damaged_file(fs))
     writer = None
     if out is not None:
-        writer = DeterministicWriter(out, {"gateway.config": {
-            "toml": cfg.text, "path": cfg.path, "version": __version__},
-            "gateway.replay": {"inputs": ",".join(p.name for p in paths),
-                               "version": __version__}})
+        try:
+            writer = DeterministicWriter(out, {"gateway.config": {
+                "toml": cfg.text, "path": cfg.path, "version": __version__},
+                "gateway.replay": {"inputs": ",".join(p.name for p in paths),
+                                   "version": __version__}})
+        except BaseException:
+            stream.close()
+            raise
     def sink(batch: Sequence[Record]) -> None:
         if writer is not None:
             writer.write(batch)
@@ -317,22 +443,21 @@ def replay(paths: Sequence[Path], out: Path | None, cfg: GatewayConfig | None = 
     show = sys.stderr.isatty() if progress is None else progress
     t0 = time.perf_counter()
     last_shown = 0.0
-    first_t: int | None = None
-    from gateway.sim.truth import TRUTH_TOPICS
-
-    # Only what replay uses is decoded: the raw topics of the configured sensors and the truth.
-    wanted = [f"/raw/{s.name}" for s in cfg.sensors] + list(TRUTH_TOPICS)
-    stream = iter_messages(paths, wanted, on_truncated=lambda fs: rp.stats.truncated.append(
-        f"{fs.path.name}: {fs.error or 'no footer'} (read {fs.valid_bytes} of {fs.size} bytes)"))
+    prev_t: int | None = None
+    paced_ns = 0  # recorded time so far, each interval capped at the gap threshold
     try:
         for m in stream:
             if speed is not None and m.topic.startswith("/raw/"):
-                if first_t is None:
-                    first_t = m.log_time_ns
-                due = t0 + (m.log_time_ns - first_t) / 1e9 / speed
-                delay = due - time.perf_counter()
-                if delay > 0:
-                    time.sleep(delay)
+                t = m.log_time_ns
+                if prev_t is not None and t > prev_t:
+                    paced_ns += min(t - prev_t, rp.gap_ns)
+                if prev_t is None or t > prev_t:
+                    prev_t = t
+                due = t0 + paced_ns / 1e9 / speed
+                # In steps of at most a second: Ctrl-C stays prompt, and time.sleep never gets
+                # a duration it cannot take.
+                while (delay := due - time.perf_counter()) > 0:
+                    time.sleep(min(delay, 1.0))
             rp.feed(m)
             if show:
                 now = time.perf_counter()
@@ -342,6 +467,7 @@ def replay(paths: Sequence[Path], out: Path | None, cfg: GatewayConfig | None = 
         rp.finish()
     finally:
         stream.close()
+        rp.stats.files = list(stream.files)
         if writer is not None:
             writer.close()
     rp.stats.wall_s = time.perf_counter() - t0

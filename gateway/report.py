@@ -13,7 +13,13 @@ object-oriented API (no pyplot, no global backend).
 
 Truth topics (written by :mod:`gateway.sim.truth`) are read defensively: ``/truth/sea``
 ``hs_m`` and ``systems[]`` of {kind, hs_m, tp_s, gamma, dir_to_deg}; ``/truth/vessel``
-``heading_deg`` and ``rel_dir_deg[]`` (one per system). Missing or malformed fields are skipped.
+``heading_deg`` and ``rel_dir_deg[]`` (one per system). Missing or malformed fields are skipped;
+a value that is there but is not a finite number (a string, a list, infinity, an integer too
+large for a float) is counted as well, and ``gateway report`` says how many it left out.
+
+The output is checked before anything is read (:func:`check_report_output`): its suffix must be a
+format matplotlib's canvas writes (``get_supported_filetypes()``), and it must be a file that is
+not one of the inputs.
 """
 
 from __future__ import annotations
@@ -30,8 +36,9 @@ import numpy as np
 
 from gateway.errors import GatewayError
 from gateway.mcapio import iter_messages
+from gateway.outpath import UsageError, check_output
 
-__all__ = ["ReportError", "main_report", "make_report"]
+__all__ = ["ReportError", "ReportStats", "check_report_output", "main_report", "make_report"]
 
 PathLike = str | os.PathLike[str]
 
@@ -43,12 +50,38 @@ class ReportError(GatewayError):
     """The report cannot be made (matplotlib missing, no estimates in the recording)."""
 
 
+def _float(x: Any) -> float | None:
+    """``x`` as a finite float, or None (strings, lists, booleans, non-finite values, integers
+    beyond the float range)."""
+    if isinstance(x, bool) or not isinstance(x, int | float):
+        return None
+    try:
+        v = float(x)
+    except OverflowError:  # a 400-digit integer in the JSON
+        return None
+    return v if math.isfinite(v) else None
+
+
 def _num(x: Any) -> float:
     """A finite float or NaN (None, strings, lists and non-finite values give NaN)."""
-    if isinstance(x, bool) or not isinstance(x, int | float):
-        return math.nan
-    v = float(x)
-    return v if math.isfinite(v) else math.nan
+    v = _float(x)
+    return math.nan if v is None else v
+
+
+class _Values:
+    """Reads numeric fields, counting by name the values present that are not finite numbers
+    (``None`` is JSON's null, the encoding of NaN: absent, not bad)."""
+
+    def __init__(self) -> None:
+        self.bad: dict[str, int] = {}
+
+    def __call__(self, x: Any, name: str) -> float:
+        v = _float(x)
+        if v is None:
+            if x is not None:
+                self.bad[name] = self.bad.get(name, 0) + 1
+            return math.nan
+        return v
 
 
 @dataclass
@@ -80,46 +113,52 @@ def _main_system(systems: Any) -> dict[str, Any] | None:
     return max(good, key=lambda s: _num(s.get("hs_m"))) if good else None
 
 
-def _read(paths: Sequence[PathLike]) -> tuple[_Series, _Series, _Truth, float]:
+def _read(paths: Sequence[PathLike], num: _Values, damaged: list[str]
+          ) -> tuple[_Series, _Series, _Truth, float]:
     rao, gps, truth = _Series(), _Series(), _Truth()
     main_index = 0
     t0: float | None = None
-    for m in iter_messages(paths, TOPICS):
+    for m in iter_messages(paths, TOPICS, on_truncated=lambda fs: damaged.append(
+            f"{fs.path.name}: {fs.summary()}")):
         msg = m.message
         t_abs = m.log_time_ns * 1e-9
         if m.topic == "/waves/motion_rao":
             end = msg.get("window_end_ns")
-            t_abs = end * 1e-9 if isinstance(end, int) else t_abs
+            if isinstance(end, int) and not isinstance(end, bool):
+                end_ns = num(end, "window_end_ns")
+                t_abs = end_ns * 1e-9 if math.isfinite(end_ns) else t_abs
         if t0 is None:
             t0 = t_abs
         t = t_abs - t0
         if m.topic == "/waves/motion_rao":
             rao.t.append(t)
-            rao.hs.append(_num(msg.get("hs_m")))
-            rao.tp.append(_num(msg.get("tp_s")))
-            rao.rel.append(_num(msg.get("rel_dir_deg")))
+            rao.hs.append(num(msg.get("hs_m"), "hs_m"))
+            rao.tp.append(num(msg.get("tp_s"), "tp_s"))
+            rao.rel.append(num(msg.get("rel_dir_deg"), "rel_dir_deg"))
             rao.steady.append(bool(msg.get("steady", False)))
             w, s = msg.get("omega_rad_s"), msg.get("spectrum_m2_s")
             ok = isinstance(w, list) and isinstance(s, list) and len(w) == len(s)
-            rao.omega.append([_num(x) for x in w] if ok and isinstance(w, list) else [])
-            rao.spec.append([_num(x) for x in s] if ok and isinstance(s, list) else [])
+            rao.omega.append([num(x, "omega_rad_s") for x in w]
+                             if ok and isinstance(w, list) else [])
+            rao.spec.append([num(x, "spectrum_m2_s") for x in s]
+                            if ok and isinstance(s, list) else [])
         elif m.topic == "/waves/gps_velocity":
             comps = msg.get("components")
             big = None
             if isinstance(comps, list):
                 good = [c for c in comps if isinstance(c, dict)
-                        and math.isfinite(_num(c.get("amplitude_m")))]
+                        and math.isfinite(num(c.get("amplitude_m"), "amplitude_m"))]
                 big = max(good, key=lambda c: _num(c.get("amplitude_m"))) if good else None
             gps.t.append(t)
-            gps.hs.append(_num(msg.get("hs_m")))
-            gps.tp.append(_num(big.get("period_s")) if big else math.nan)
-            gps.rel.append(_num(big.get("rel_dir_deg")) if big else math.nan)
+            gps.hs.append(num(msg.get("hs_m"), "hs_m"))
+            gps.tp.append(num(big.get("period_s"), "period_s") if big else math.nan)
+            gps.rel.append(num(big.get("rel_dir_deg"), "rel_dir_deg") if big else math.nan)
             gps.steady.append(True)
         elif m.topic == "/truth/sea":
             main = _main_system(msg.get("systems"))
             truth.t.append(t)
-            truth.hs.append(_num(msg.get("hs_m")))
-            truth.tp.append(_num(main.get("tp_s")) if main else math.nan)
+            truth.hs.append(num(msg.get("hs_m"), "hs_m"))
+            truth.tp.append(num(main.get("tp_s"), "tp_s") if main else math.nan)
             systems = msg.get("systems")
             if isinstance(systems, list):
                 truth.systems = [s for s in systems if isinstance(s, dict)]
@@ -128,9 +167,9 @@ def _read(paths: Sequence[PathLike]) -> tuple[_Series, _Series, _Truth, float]:
         elif m.topic == "/truth/vessel":
             rel = msg.get("rel_dir_deg")
             if isinstance(rel, list) and rel:
-                v = _num(rel[main_index] if main_index < len(rel) else rel[0])
+                v = num(rel[main_index] if main_index < len(rel) else rel[0], "rel_dir_deg")
             else:
-                v = _num(rel)
+                v = num(rel, "rel_dir_deg")
             truth.tv.append(t)
             truth.rel.append(v)
     return rao, gps, truth, (t0 or 0.0)
@@ -151,8 +190,67 @@ def _truth_spectrum(systems: Iterable[dict[str, Any]], omega: np.ndarray) -> np.
     return total if found else None
 
 
-def make_report(paths: PathLike | Sequence[PathLike], out_png: PathLike) -> Path:
-    """Draw the report of one or more recordings (the rotated files of one run) to a PNG.
+def _canvas() -> Any:
+    """matplotlib's Agg canvas class; ReportError (with the install hint) without matplotlib."""
+    try:
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+    except ImportError as e:  # pragma: no cover - depends on the environment
+        raise ReportError(f"the report needs matplotlib: {INSTALL_HINT} ({e})") from None
+    return FigureCanvasAgg
+
+
+def check_report_output(out: PathLike, inputs: Iterable[PathLike] = ()) -> Path:
+    """The report's output path, checked before anything is read or drawn.
+
+    Parameters
+    ----------
+    out : path
+        The image to write; its suffix picks the format, as in matplotlib's ``savefig``.
+    inputs : iterable of paths
+        The recordings, which the output must not be.
+
+    Returns
+    -------
+    Path
+        ``out``.
+
+    Raises
+    ------
+    gateway.outpath.UsageError
+        ``out`` has no suffix or one matplotlib cannot write (the message lists those it
+        can), is a directory, or is one of ``inputs``.
+    ReportError
+        matplotlib is not installed.
+    """
+    path = check_output(out, inputs)
+    supported = _canvas().get_supported_filetypes()
+    fmt = path.suffix[1:].lower()
+    if fmt not in supported:
+        what = f"suffix .{fmt}" if fmt else "no suffix"
+        raise UsageError(f"-o {os.fspath(out)}: {what}; the report can be written as "
+                         + ", ".join(f".{k}" for k in sorted(supported)))
+    return path
+
+
+@dataclass
+class ReportStats:
+    """What :func:`make_report` left out.
+
+    Attributes
+    ----------
+    skipped_values : dict
+        Values that were there but not finite numbers, by field name.
+    damaged : list of str
+        Per damaged input, what the reader left out (``FILE: summary``).
+    """
+
+    skipped_values: dict[str, int] = field(default_factory=dict)
+    damaged: list[str] = field(default_factory=list)
+
+
+def make_report(paths: PathLike | Sequence[PathLike], out_png: PathLike,
+                stats: ReportStats | None = None) -> Path:
+    """Draw the report of one or more recordings (the rotated files of one run) to an image.
 
     Parameters
     ----------
@@ -160,7 +258,9 @@ def make_report(paths: PathLike | Sequence[PathLike], out_png: PathLike) -> Path
         MCAP files holding ``/waves/motion_rao`` (and optionally ``/waves/gps_velocity`` and
         ``/truth/sea``, ``/truth/vessel``).
     out_png : path
-        The image to write.
+        The image to write (PNG, or any format its suffix names that matplotlib writes).
+    stats : ReportStats, optional
+        Filled with what was left out (values that are not finite numbers, damaged files).
 
     Returns
     -------
@@ -169,19 +269,23 @@ def make_report(paths: PathLike | Sequence[PathLike], out_png: PathLike) -> Path
 
     Raises
     ------
+    gateway.outpath.UsageError
+        ``out_png`` cannot be used (see :func:`check_report_output`); nothing was read.
     ReportError
-        matplotlib is not installed, or the recording has no ``/waves/motion_rao``.
+        matplotlib is not installed, the recording has no ``/waves/motion_rao``, or matplotlib
+        failed to write the format.
     gateway.errors.RecordingError
         A file is not MCAP.
     """
-    try:
-        from matplotlib.backends.backend_agg import FigureCanvasAgg
-        from matplotlib.figure import Figure
-    except ImportError as e:  # pragma: no cover - depends on the environment
-        raise ReportError(f"the report needs matplotlib: {INSTALL_HINT} ({e})") from None
-
     plist: list[PathLike] = [paths] if isinstance(paths, str | os.PathLike) else list(paths)
-    rao, gps, truth, _t0 = _read(plist)
+    out = check_report_output(out_png, plist)
+    FigureCanvasAgg = _canvas()
+    from matplotlib.figure import Figure
+
+    num = _Values()
+    st = ReportStats() if stats is None else stats
+    rao, gps, truth, _t0 = _read(plist, num, st.damaged)
+    st.skipped_values.update(num.bad)
     if not rao.t:
         raise ReportError(f"no /waves/motion_rao messages in {', '.join(map(str, plist))}")
 
@@ -250,20 +354,43 @@ def make_report(paths: PathLike | Sequence[PathLike], out_png: PathLike) -> Path
         ax.legend(loc="best", fontsize=8)
     names = ", ".join(Path(p).name for p in plist)
     fig.suptitle(f"Sea state estimates: {names}")
-    out = Path(out_png)
-    fig.savefig(out, dpi=100)
+    try:
+        fig.savefig(out, dpi=100)
+    except OSError:
+        raise
+    except Exception as e:  # a writer's own failure (pgf without LaTeX, a Pillow without AVIF)
+        raise ReportError(f"cannot write {out} as .{out.suffix[1:].lower()}: {e}") from e
     return out
 
 
 def main_report(paths: Sequence[PathLike], out: PathLike) -> int:
-    """The ``gateway report`` command: 0 on success, 1 with a message on stderr otherwise."""
+    """The ``gateway report`` command.
+
+    Returns
+    -------
+    int
+        0 on success; 2 when ``out`` cannot be used (checked before anything is read); 1 with a
+        message on stderr otherwise.
+    """
+    stats = ReportStats()
     try:
-        path = make_report(list(paths), out)
+        path = make_report(list(paths), out, stats)
+    except UsageError as e:
+        print(f"gateway report: {e}", file=sys.stderr)
+        return 2
     except GatewayError as e:
         print(f"gateway report: {e}", file=sys.stderr)
         return 1
     except OSError as e:
         print(f"gateway report: cannot write {out}: {e}", file=sys.stderr)
         return 1
+    for what in stats.damaged:
+        print(f"gateway report: damaged: {what}; the rest read", file=sys.stderr)
+    skipped = stats.skipped_values
+    if skipped:
+        n = sum(skipped.values())
+        fields = ", ".join(f"{k} {v}" for k, v in sorted(skipped.items()))
+        print(f"gateway report: skipped {n} value{'s' if n != 1 else ''} that "
+              f"{'are' if n != 1 else 'is'} not a finite number ({fields})", file=sys.stderr)
     print(f"wrote {path}")
     return 0
