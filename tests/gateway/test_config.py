@@ -80,7 +80,8 @@ def _err(text: str, tmp_path: Path | None = None) -> ConfigError:
          "unknown driver"),
         (("lever_arm = [2.0, 0.0, -8.0]", "lever_arm = [2.0, 0.0]"),
          "sensors[1] (gps).lever_arm", "three numbers"),
-        (("latency = 0.05", "latency = -1"), "sensors[1] (gps).latency", "0 or more"),
+        (("latency = 0.05", "latency = -1"), "sensors[1] (gps).latency",
+         "between 0 and 10 s (got -1)"),
         (('checksum = "optional"', 'checksum = "maybe"'), "sensors[1] (gps).checksum",
          "required"),
         (('heading = "gyro"', 'heading = "compass"'), "sync.heading", "no configured sensor"),
@@ -92,7 +93,7 @@ def _err(text: str, tmp_path: Path | None = None) -> ConfigError:
         (('port = "socket://127.0.0.1:10110"', 'port = "/dev/ttyUSB1"'),
          "sensors (gps).port", "also used"),
         (("rotate_minutes = 30", "rotate_minutes = -5"), "record.rotate_minutes",
-         "greater than 0"),
+         "between 0.01 and 10080 min (got -5)"),
         (("baudrate = 38400", "baudrate = true"), "sensors[0] (gyro).baudrate", "boolean"),
     ],
 )
@@ -160,7 +161,7 @@ def test_sync_sigmas_reach_the_synchroniser(tmp_path: Path) -> None:
     assert p.sigmas.velocity_m_s == 0.05 and p.sigmas.heading_deg == 0.3
     assert p.delay.window_s == 600.0
     e = _err(text.replace("delay_window = 600", "delay_window = 10"), tmp_path)
-    assert e.key == "sync.delay_window" and "60 s" in e.reason
+    assert e.key == "sync.delay_window" and "between 60 and 3600 s" in e.reason
 
 
 def _with_rao(tmp_path: Path, rao: Path, extra: str = "", motion: bool = True) -> str:
@@ -205,7 +206,7 @@ def test_rao_reading_option_mistakes_name_their_key(tmp_path: Path) -> None:
         (csv, "rao_ulen = 30.0", "vessel.rao_ulen", "applies to WAMIT .4 RAO files only"),
         (shipx, "rao_ulen = 30.0", "vessel.rao_ulen", "not s175.re1"),
         (wamit, "rao_speed_index = 1", "vessel.rao_speed_index", "ShipX .re1 RAO files only"),
-        (wamit, "rao_ulen = 0.0", "vessel.rao_ulen", "must be greater than 0"),
+        (wamit, "rao_ulen = 0.0", "vessel.rao_ulen", "between 0.001 and 10000 m (got 0)"),
         (wamit, 'rao_ulen = "30"', "vessel.rao_ulen", "must be"),
         (shipx, "rao_speed_index = 5", "vessel.rao_speed_index", "out of range"),
         (shipx, "rao_speed_index = -1", "vessel.rao_speed_index", ""),
