@@ -333,7 +333,7 @@ def _mavlink_url_problem(url: str) -> str | None:
     return f"bad MAVLink URL {url!r}: {why}" if why else None
 
 
-def _sensor(c: Checker, raw_any: object, i: int, base: Path) -> SensorConfig:
+def _sensor(c: Checker, raw_any: object, i: int, base: Path, devices: bool) -> SensorConfig:
     where = f"sensors[{i}]"
     raw = c.table(raw_any, where)
     name = c.get(raw, where, "name", str,
@@ -365,7 +365,7 @@ def _sensor(c: Checker, raw_any: object, i: int, base: Path) -> SensorConfig:
     baud = 0
     options: dict[str, object] = {}
     if transport == "stream":
-        port = c.get(raw, where, "port", str, check=port_problem)
+        port = c.get(raw, where, "port", str, check=port_problem if devices else None)
         baud = c.get(raw, where, "baudrate", int, 9600, _baud_check)
         options["checksum"] = c.get(
             raw, where, "checksum", str, "required",
@@ -403,7 +403,7 @@ def _sensor(c: Checker, raw_any: object, i: int, base: Path) -> SensorConfig:
         # Checked here, not only when the daemon builds the transport: `gateway check-config`
         # must reject what `gateway run` would reject.
         options["url"] = c.get(raw, where, "url", str)
-        why = _mavlink_url_problem(str(options["url"]))
+        why = _mavlink_url_problem(str(options["url"])) if devices else None
         if why:  # keyed as the daemon has always keyed it
             raise c.fail(f"sensors ({name}).url", why)
         if "baudrate" in raw:
@@ -467,7 +467,8 @@ def _readable_file(c: Checker, key: str, p: Path) -> Path:
     return p
 
 
-def parse_config(text: str, path: str = "<string>", base: Path | None = None) -> GatewayConfig:
+def parse_config(text: str, path: str = "<string>", base: Path | None = None, *,
+                 devices: bool = True) -> GatewayConfig:
     """Parse and validate a config given as TOML text.
 
     Parameters
@@ -478,6 +479,11 @@ def parse_config(text: str, path: str = "<string>", base: Path | None = None) ->
         Shown in error messages, and used (when ``base`` is None) to resolve relative paths.
     base : Path, optional
         The directory relative paths are resolved against; default: the directory of ``path``.
+    devices : bool
+        False for a config stored in a recording, read by replay, which opens no port and no
+        output: port URLs, network addresses and the tag-block source are then not held to what
+        this version's transports and outputs take, so that a recording an older version made
+        still replays.
 
     Raises
     ------
@@ -513,7 +519,7 @@ def parse_config(text: str, path: str = "<string>", base: Path | None = None) ->
         raise c.fail("sensors", "must be an array of tables ([[sensors]])")
     if not sensors_raw:
         raise c.fail("sensors", "no sensors configured; add at least one [[sensors]] table")
-    sensors = tuple(_sensor(c, s, i, base) for i, s in enumerate(sensors_raw))
+    sensors = tuple(_sensor(c, s, i, base, devices) for i, s in enumerate(sensors_raw))
     seen: dict[str, int] = {}
     for i, s in enumerate(sensors):
         if s.name in seen:
@@ -621,7 +627,7 @@ def parse_config(text: str, path: str = "<string>", base: Path | None = None) ->
     outs_raw = raw.get("outputs", [])
     if not isinstance(outs_raw, list):
         raise c.fail("outputs", "must be an array of tables ([[outputs]])")
-    outputs = tuple(_output(c, o, i) for i, o in enumerate(outs_raw))
+    outputs = tuple(_output(c, o, i, devices) for i, o in enumerate(outs_raw))
     return GatewayConfig(path=path, text=text, vessel=vessel, sensors=sensors, sync=sync,
                          record=record, status=status, outputs=outputs)
 
@@ -648,7 +654,7 @@ def _tag_source_check(v: str) -> str | None:
             "characters $ * , ! \\ ^ ~ (a tag block source such as \"GW0001\")")
 
 
-def _output(c: Checker, raw_any: object, i: int) -> OutputConfig:
+def _output(c: Checker, raw_any: object, i: int, devices: bool) -> OutputConfig:
     where = f"outputs[{i}]"
     raw = c.table(raw_any, where)
     kind = c.get(raw, where, "kind", str,
@@ -658,15 +664,17 @@ def _output(c: Checker, raw_any: object, i: int) -> OutputConfig:
     c.unknown(raw, where, {"kind", *keys})
     opts: dict[str, object] = {}
     for k, (kinds, default) in keys.items():
-        check = _tag_source_check if (kind, k) == ("udp_nmea", "source") else \
-            NUMBERS.get(f"outputs[{kind}].{k}")
+        check = (_tag_source_check if devices else None) \
+            if (kind, k) == ("udp_nmea", "source") else NUMBERS.get(f"outputs[{kind}].{k}")
         v = c.get(raw, where, k, kinds, default, check)
         if v is not None:
             opts[k] = v
     # Values the socket calls would refuse only once the daemon sets the output up: checked here
     # so that `gateway check-config` rejects them too. Names are checked for their syntax only
     # (no network while parsing): one that does not resolve is `gateway run`'s exit 2.
-    if kind == "udp_nmea":
+    if not devices:
+        pass  # replay sets up no output
+    elif kind == "udp_nmea":
         # the output's socket is IPv4 (AF_INET, resolved with gethostbyname)
         why = host_problem(str(opts["address"]), ipv6=False)
         if why:
@@ -677,7 +685,7 @@ def _output(c: Checker, raw_any: object, i: int) -> OutputConfig:
         if why:
             raise c.fail(f"{where}.bind", f"{why} (0.0.0.0 for every interface)")
     iface = opts.get("interface")
-    if isinstance(iface, str):
+    if devices and isinstance(iface, str):
         try:
             ipaddress.IPv4Address(iface)
         except ValueError:

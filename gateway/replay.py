@@ -167,7 +167,8 @@ def config_of_recording(paths: Sequence[Path]) -> GatewayConfig:
             # the recording's directory (the recording was copied ashore with its files).
             orig = Path(meta.get("path", ""))
             base = orig.parent if orig.name and orig.parent.is_dir() else p.parent
-            return parse_config(meta["toml"], f"{p} (stored config)", base=base)
+            # devices=False: replay opens none of the recording ship's ports and outputs
+            return parse_config(meta["toml"], f"{p} (stored config)", base=base, devices=False)
     raise RecordingError(f"{paths[0]}: no stored config (gateway.config metadata); pass -c CONFIG")
 
 

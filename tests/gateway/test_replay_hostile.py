@@ -293,3 +293,36 @@ def test_an_input_that_is_not_mcap_leaves_no_output(tmp_path: Path, gateway: Gat
     assert r.returncode == 1 and "junk.mcap: not an MCAP file" in r.stderr, r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
     assert not out.exists()
+
+
+def test_a_stored_config_is_not_held_to_this_versions_devices(tmp_path: Path) -> None:
+    """A recording made by another version, whose config this one's `check-config` would refuse
+    for a port or an address only (replay opens neither), still replays with its own config."""
+    from gateway.config import parse_config
+    from gateway.errors import ConfigError
+    from gateway.replay import config_of_recording
+
+    old = CONFIG.replace('port = "/dev/null-gyro"', 'port = "rfc2217://gyro-server:4001"') + """
+[[outputs]]
+kind = "udp_nmea"
+address = "::1"
+port = 60001
+source = "GW*1"
+"""
+    with pytest.raises(ConfigError):
+        parse_config(old, "g.toml")
+    path = tmp_path / "old.mcap"
+    with path.open("wb") as f:
+        w = Writer(f)
+        w.start()
+        w.add_metadata("gateway.config", {"toml": old, "path": "g.toml", "version": "x"})
+        sid = w.register_schema("gateway.Raw", "jsonschema", b"{}")
+        ch = w.register_channel("/raw/gyro", "json", sid, {})
+        for i in range(N):
+            w.add_message(ch, T0 + i * 10**9, _gyro(i), T0 + i * 10**9)
+        w.finish()  # type: ignore[no-untyped-call]
+    cfg = config_of_recording([path])
+    assert [s.name for s in cfg.sensors] == ["gyro", "n2k"]
+    out = tmp_path / "out.mcap"
+    replay([path], out)
+    assert sum(1 for m in iter_messages(out) if m.topic == "/gyro/heading") == N
