@@ -100,13 +100,13 @@ from __future__ import annotations
 
 import math
 import re
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
+from gateway.config import NUMBERS, host_problem
 from gateway.errors import ConfigError
 from gateway.sim.encoders import (
     FORMAT_INFO,
@@ -116,7 +116,7 @@ from gateway.sim.encoders import (
     can_frame_bits,
     serial_driver,
 )
-from gateway.tomlcheck import Checker, join, type_name
+from gateway.tomlcheck import Checker, join, loads, type_name
 from gateway.tomlcheck import non_negative as _non_negative
 from gateway.tomlcheck import positive as _positive
 
@@ -524,9 +524,10 @@ def _device(c: Checker, raw: dict[str, Any], i: int) -> DeviceSpec:
                          f"(e.g. {rate / max(1, round(n)):g})")
         every[f] = round(n)
     lever = c.get(raw, w, "lever_arm", list, [0.0, 0.0, 0.0])
+    arm = NUMBERS["sensors[].lever_arm"]  # copied into the gateway config the scenario makes
     if len(lever) != 3 or not all(isinstance(x, int | float) and not isinstance(x, bool)
-                                  and math.isfinite(x) for x in lever):
-        raise c.fail(f"{w}.lever_arm", "must be three numbers [x, y, z] in metres")
+                                  and x in arm for x in lever):
+        raise c.fail(f"{w}.lever_arm", f"must be three numbers [x, y, z], each {arm.describe()}")
     noise_raw = c.table(raw.get("noise", {}), f"{w}.noise")
     c.unknown(noise_raw, f"{w}.noise", set(NOISE_KEYS))
     noise = {k: c.get(noise_raw, f"{w}.noise", k, float, check=_non_negative)
@@ -565,8 +566,8 @@ def _device(c: Checker, raw: dict[str, Any], i: int) -> DeviceSpec:
             raise c.fail(f"{w}.bitrate", f"{bitrate} bit/s cannot carry {'+'.join(fmts)} at "
                          f"{rate:g} Hz (about {bits:.0f} bit/s)")
     else:
-        extra["host"] = c.get(raw, w, "host", str, "127.0.0.1",
-                              lambda v: None if v.strip() else "must not be empty")
+        # written into the gateway's `udpin:HOST:PORT`
+        extra["host"] = c.get(raw, w, "host", str, "127.0.0.1", host_problem)
         extra["port"] = c.get(raw, w, "port", int, 14550, lambda v: None if 1 <= v <= 65535
                               else "must be a UDP port 1..65535")
         extra["system_id"] = c.get(raw, w, "system_id", int, 1, lambda v: None if 1 <= v <= 255
@@ -636,10 +637,7 @@ def parse_scenario(text: str, path: str = "<string>", base: Path | None = None) 
     """
     c = Checker(path)
     base = base if base is not None else Path(path).resolve().parent
-    try:
-        raw = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as e:
-        raise c.fail("", f"not valid TOML: {e}") from None
+    raw = loads(c, text)
     c.unknown(raw, "", {"name", "seed", "duration", "start_utc", "wave_components", "sea",
                         "vessel", "devices", "faults", "truth"})
     seed = c.get(raw, "", "seed", int, 0, _non_negative)

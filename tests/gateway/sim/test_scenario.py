@@ -146,6 +146,8 @@ def test_top_level_vessel_truth_fault_errors(change: str, key: str, reason: str)
     ("rate_hz = 0", "devices[0] (gyro).rate_hz", "greater than 0"),
     ("baudrate = 1000", "devices[0] (gyro).baudrate", "not a serial baud rate"),
     ("lever_arm = [1, 2]", "devices[0] (gyro).lever_arm", "three numbers"),
+    # the gateway config the scenario makes carries it: its bound is the gateway's
+    ("lever_arm = [1e300, 0, 0]", "devices[0] (gyro).lever_arm", "between -500 and 500 m"),
     ("latency = 0.1", "devices[0] (gyro).latency", "did you mean 'latency_s'?"),
     ("delay_s = -0.1", "devices[0] (gyro).delay_s", "between 0 and 10 s"),
     ("noise = { heading = 0.1 }", "devices[0] (gyro).noise.heading",
@@ -198,3 +200,14 @@ def test_structure_errors() -> None:
     with pytest.raises(ConfigError) as ei:
         load_scenario("/nonexistent/scenario.toml")
     assert "scenario file not found" in str(ei.value)
+
+
+def test_hostile_toml_and_a_bad_udp_host_are_scenario_errors() -> None:
+    e = err("x = " + "[" * 5000 + "]" * 5000 + "\n" + MINIMAL)
+    assert e.key == "" and "nested too deeply" in e.reason
+    e = err("seed = " + "9" * 5000 + "\n" + MINIMAL)
+    assert e.key == "" and "not valid TOML" in e.reason
+    udp = MINIMAL + ('\n[[devices]]\nname = "ap"\ntransport = "udp"\nformats = ["MAVLINK-ATTITUDE"]\n'
+                     'rate_hz = 10\nhost = "999.1.1.1"\n')
+    e = err(udp)
+    assert e.key == "devices[1] (ap).host", e
