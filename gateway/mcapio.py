@@ -1137,34 +1137,27 @@ def _reorder(
     newest: int | None = None
     last_out = -1
     pop = heapq.heappop
+
+    def release(limit: int) -> Generator[tuple[int, int, DecodedMessage], None, None]:
+        """The held messages up to ``limit``, then the oldest while more than ``max_held``."""
+        nonlocal last_out
+        while heap and (heap[0][0] <= limit or len(heap) > max_held):
+            if heap[0][0] > limit:
+                status.reorder_forced += 1
+            item = pop(heap)
+            if item[0] < last_out:
+                status.out_of_order += 1
+            else:
+                last_out = item[0]
+            yield item
+
     for order, m in enumerate(messages):
         t = m.log_time_ns
         heapq.heappush(heap, (t, order, m))
         if newest is None or t > newest:
             newest = t
-        limit = newest - window_ns
-        while heap and heap[0][0] <= limit:
-            item = pop(heap)
-            if item[0] < last_out:
-                status.out_of_order += 1
-            else:
-                last_out = item[0]
-            yield item
-        if len(heap) > max_held:
-            status.reorder_forced += 1
-            item = pop(heap)
-            if item[0] < last_out:
-                status.out_of_order += 1
-            else:
-                last_out = item[0]
-            yield item
-    while heap:
-        item = pop(heap)
-        if item[0] < last_out:
-            status.out_of_order += 1
-        else:
-            last_out = item[0]
-        yield item
+        yield from release(newest - window_ns)
+    yield from release(1 << 64)  # past every u64 time: all that is left
 
 
 def _first_time(path: Path) -> int | None:
