@@ -166,12 +166,14 @@ def test_absurd_size_claims_are_refused_quickly_in_bounded_memory(
     _set(data, c[4][0] + 9 + 16, "<Q", 1 << 63)
     _set(data, c[6][0] + 9 + 16, "<Q", (1 << 64) - 1)
     bad = write(tmp_path, data)
+    # VmHWM: the child's own peak (getrusage's ru_maxrss keeps the forking pytest's over exec)
     code = (
-        "import resource, sys\n"
+        "import sys\n"
         "from gateway.mcapio import iter_messages\n"
         "s = iter_messages(sys.argv[1]); n = sum(1 for _ in s)\n"
-        "print(n, s.files[0].skipped_chunk_count,"
-        " resource.getrusage(resource.RUSAGE_SELF).ru_maxrss // 1024)\n"
+        "hwm = next(int(x.split()[1]) for x in open('/proc/self/status')\n"
+        "           if x.startswith('VmHWM:'))\n"
+        "print(n, s.files[0].skipped_chunk_count, hwm // 1024)\n"
     )
     out = subprocess.run([sys.executable, "-c", code, str(bad)], capture_output=True, text=True,
                          check=True, cwd=Path(__file__).parents[2])

@@ -115,7 +115,7 @@ def test_csv_gap_report_names_the_first_few_and_the_count(tmp_path: Path) -> Non
 
 
 _RSS_SCRIPT = """
-import json, resource, sys
+import json, sys
 from gateway.errors import ConfigError
 from gateway.rao import read_rao_csv
 try:
@@ -123,7 +123,10 @@ try:
     err = None
 except ConfigError as e:
     err = str(e)
-print(json.dumps({"error": err, "maxrss_kb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}))
+# VmHWM is this process's own peak; getrusage's ru_maxrss would carry the forking pytest's
+# peak over the exec (Linux keeps it), hiding the reader's behind the suite's.
+peak_kb = next(int(ln.split()[1]) for ln in open("/proc/self/status") if ln.startswith("VmHWM:"))
+print(json.dumps({"error": err, "maxrss_kb": peak_kb}))
 """
 
 

@@ -207,7 +207,7 @@ def test_hostile_toml_and_a_bad_udp_host_are_scenario_errors() -> None:
     assert e.key == "" and "nested too deeply" in e.reason
     e = err("seed = " + "9" * 5000 + "\n" + MINIMAL)
     assert e.key == "" and "not valid TOML" in e.reason
-    udp = MINIMAL + ('\n[[devices]]\nname = "ap"\ntransport = "udp"\nformats = ["MAVLINK-ATTITUDE"]\n'
-                     'rate_hz = 10\nhost = "999.1.1.1"\n')
+    udp = MINIMAL + ('\n[[devices]]\nname = "ap"\ntransport = "udp"\n'
+                     'formats = ["MAVLINK-ATTITUDE"]\nrate_hz = 10\nhost = "999.1.1.1"\n')
     e = err(udp)
     assert e.key == "devices[1] (ap).host", e
