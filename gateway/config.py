@@ -36,7 +36,8 @@ from gateway.tomlcheck import REQUIRED, Bound, Checker, join, loads, number, sho
 if TYPE_CHECKING:
     from gateway.rao import RaoTable
 
-_NAME_RE = re.compile(r"^[a-z0-9_]+$")
+#: A sensor name: in every topic of the sensor (``/raw/<name>``), so short and plain.
+_NAME_RE = re.compile(r"^[a-z0-9_]{1,64}$")
 
 #: How each driver reaches its device: the keys it needs follow from this.
 #: A driver not listed reads a byte stream (serial device or ``socket://`` URL).
@@ -338,7 +339,7 @@ def _sensor(c: Checker, raw_any: object, i: int, base: Path, devices: bool) -> S
     raw = c.table(raw_any, where)
     name = c.get(raw, where, "name", str,
                  check=lambda v: None if _NAME_RE.match(v) else
-                 "must match [a-z0-9_]+ (it is used in topic names)")
+                 "must match [a-z0-9_]+, at most 64 characters (it is used in topic names)")
     where = f"sensors[{i}] ({name})"
     driver = c.get(raw, where, "driver", str,
                    check=lambda v: None if v in DRIVERS else

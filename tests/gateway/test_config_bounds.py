@@ -177,3 +177,14 @@ def test_max_clients_reaches_the_tcp_output() -> None:
     text, _ = _text("outputs[tcp_json].queue_size", 5)  # not given: the output's own default
     [out] = [o for o in parse_config(text, "cfg.toml").outputs if o.kind == "tcp_json"]
     assert OUTPUTS[out.kind](**out.options).max_clients == 64
+
+
+def test_a_sensor_name_is_at_most_64_characters() -> None:
+    text, _ = _text("sensors[].latency", 0.0)
+    assert 'name = "s0"' in text
+    long_ok = text.replace('name = "s0"', f'name = "{"s" * 64}"').replace('"s0"', f'"{"s" * 64}"')
+    parse_config(long_ok, "cfg.toml")
+    with pytest.raises(ConfigError) as ei:
+        parse_config(text.replace('name = "s0"', f'name = "{"s" * 200_000}"'), "cfg.toml")
+    assert ei.value.key == "sensors[0].name" and "at most 64" in ei.value.reason
+    assert len(str(ei.value)) < 300  # the value itself is not repeated in full
