@@ -258,6 +258,30 @@ class Counters:
         return {f.name: getattr(self, f.name) for f in fields(self)}
 
 
+#: Distinct :attr:`Counters.by_kind` keys kept; further kinds are counted under ``"OTHER"``, so
+#: that a stream of ever-new kinds (proprietary addresses, PGNs, message ids) cannot grow the
+#: counters without bound.
+MAX_KINDS = 256
+
+
+def count_kind(counters: Counters, kind: str) -> None:
+    """Count one frame of ``kind`` in ``counters.by_kind``, bounded by :data:`MAX_KINDS`.
+
+    Parameters
+    ----------
+    counters : Counters
+        The driver's counters, updated in place.
+    kind : str
+        What the frame was (``"GPRMC"``, ``"127250"``, ``"NAV-PVT"``, ``"ATTITUDE"`` ...). A
+        kind not seen yet once :data:`MAX_KINDS` kinds are held is counted as ``"OTHER"``
+        (which may then be the table's one key beyond the bound).
+    """
+    by_kind = counters.by_kind
+    if kind not in by_kind and len(by_kind) >= MAX_KINDS:
+        kind = "OTHER"
+    by_kind[kind] = by_kind.get(kind, 0) + 1
+
+
 # ---------------------------------------------------------------------------------------------
 # The framer protocol and the driver protocol
 # ---------------------------------------------------------------------------------------------

@@ -45,14 +45,23 @@ from typing import Any
 
 from pymavlink.dialects.v20 import common as _dialect
 
-from drivers.base import Counters, DeviceTime, Frame, Heading, Motion, Payload, Position, Velocity
+from drivers.base import (
+    Counters,
+    DeviceTime,
+    Frame,
+    Heading,
+    Motion,
+    Payload,
+    Position,
+    Velocity,
+    count_kind,
+)
 
 __all__ = ["MESSAGES", "MavlinkDriver", "MsgRow", "make_driver"]
 
 _V1 = 0xFE
 _V2 = 0xFD
 _MAX_PACKET = 10 + 255 + 2 + 13
-_MAX_KINDS = 256
 _DEG = 180.0 / math.pi
 #: Largest accepted angular rate (as for NMEA 0183).
 MAX_ANGULAR_RATE_DEG_S = 360.0
@@ -247,13 +256,6 @@ MESSAGES: Mapping[str, MsgRow] = {
 _CONVENTIONS: Mapping[str, str] = MappingProxyType({k: r.convention for k, r in MESSAGES.items()})
 
 
-def _count_kind(counters: Counters, kind: str) -> None:
-    by_kind = counters.by_kind
-    if kind not in by_kind and len(by_kind) >= _MAX_KINDS:
-        kind = "OTHER"
-    by_kind[kind] = by_kind.get(kind, 0) + 1
-
-
 class MavlinkDriver:
     """MAVLink over a byte stream (UDP datagrams or a serial port).
 
@@ -389,13 +391,13 @@ class MavlinkDriver:
                 return []
         name: str = msg.get_type()
         if name.startswith("UNKNOWN"):
-            _count_kind(c, name)
+            count_kind(c, name)
             c.unknown += 1
             return []
         if self.system_id is not None and msg.get_srcSystem() != self.system_id:
-            _count_kind(c, "other_system")
+            count_kind(c, "other_system")
             return []
-        _count_kind(c, name)
+        count_kind(c, name)
         row = MESSAGES.get(name)
         if row is None:
             c.unknown += 1

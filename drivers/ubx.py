@@ -37,11 +37,10 @@ from datetime import date
 from itertools import accumulate
 from types import MappingProxyType
 
-from drivers.base import Counters, DeviceTime, Frame, Payload, Position, Velocity
+from drivers.base import Counters, DeviceTime, Frame, Payload, Position, Velocity, count_kind
 from drivers.nmea0183.framer import DEFAULT_MAX_LENGTH, NmeaFramer
 from drivers.nmea0183.sentences import (
     MAX_ALTITUDE_M,
-    MAX_KINDS,
     MIN_ALTITUDE_M,
     conventions,
     decode_sentence,
@@ -261,13 +260,6 @@ def _kind_of(cls: int, mid: int) -> str:
     return f"UBX-{cls:02X}-{mid:02X}"
 
 
-def _count_kind(counters: Counters, kind: str) -> None:
-    by_kind = counters.by_kind
-    if kind not in by_kind and len(by_kind) >= MAX_KINDS:
-        kind = "OTHER"
-    by_kind[kind] = by_kind.get(kind, 0) + 1
-
-
 def _velocity_limits(vn: int, ve: int, vd: int, g: int, per_m_s: int) -> None:
     lim = 100 * per_m_s  # 100 m/s, the gateway's speed limit
     if not (-lim <= vn <= lim and -lim <= ve <= lim and -lim <= vd <= lim and 0 <= g <= lim):
@@ -342,7 +334,7 @@ def decode_ubx(data: bytes, counters: Counters) -> list[Payload]:
         counters.malformed += 1
         return []
     cls, mid = data[2], data[3]
-    _count_kind(counters, _kind_of(cls, mid))
+    count_kind(counters, _kind_of(cls, mid))
     payload = data[6:-2]
     try:
         if cls == _NAV and mid == _PVT:

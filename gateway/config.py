@@ -29,7 +29,7 @@ from urllib.parse import urlsplit
 
 import serial
 
-from drivers import DRIVERS
+from drivers import DRIVER_TABLE
 from gateway.errors import ConfigError
 from gateway.tomlcheck import REQUIRED, Bound, Checker, join, loads, number, short
 
@@ -39,12 +39,11 @@ if TYPE_CHECKING:
 #: A sensor name: in every topic of the sensor (``/raw/<name>``), so short and plain.
 _NAME_RE = re.compile(r"^[a-z0-9_]{1,64}$")
 
-#: How each driver reaches its device: the keys it needs follow from this.
-#: A driver not listed reads a byte stream (serial device or ``socket://`` URL).
+#: How each driver reaches its device (the ``transport`` of its row in the driver table): the keys
+#: it needs follow from this. A driver not listed reads a byte stream (serial device or
+#: ``socket://`` URL).
 TRANSPORT_OF_DRIVER: Mapping[str, str] = {
-    "nmea2000": "can",
-    "mavlink": "mavlink",
-}
+    name: row.transport for name, row in DRIVER_TABLE.items() if row.transport != "stream"}
 
 
 @dataclass(frozen=True, slots=True)
@@ -342,8 +341,8 @@ def _sensor(c: Checker, raw_any: object, i: int, base: Path, devices: bool) -> S
                  "must match [a-z0-9_]+, at most 64 characters (it is used in topic names)")
     where = f"sensors[{i}] ({name})"
     driver = c.get(raw, where, "driver", str,
-                   check=lambda v: None if v in DRIVERS else
-                   f"unknown driver '{v}'; known: {', '.join(sorted(DRIVERS))}")
+                   check=lambda v: None if v in DRIVER_TABLE else
+                   f"unknown driver '{v}'; known: {', '.join(sorted(DRIVER_TABLE))}")
     transport = TRANSPORT_OF_DRIVER.get(driver, "stream")
     allowed = _COMMON_SENSOR_KEYS | {
         "stream": _STREAM_KEYS, "can": _CAN_KEYS, "mavlink": _MAVLINK_KEYS}[transport]

@@ -13,10 +13,17 @@ from collections.abc import Mapping
 from types import MappingProxyType
 
 from drivers.base import Counters, Frame, FramedDriver, Payload
-from drivers.nmea0183.framer import DEFAULT_MAX_LENGTH, NmeaFramer
+from drivers.nmea0183.framer import DEFAULT_MAX_LENGTH, NmeaFramer, format_sentence, xor_checksum
 from drivers.nmea0183.sentences import SENTENCES, SentenceState, conventions, decode_sentence
 
-__all__ = ["SENTENCES", "Nmea0183Driver", "NmeaFramer", "make_driver"]
+__all__ = [
+    "SENTENCES",
+    "Nmea0183Driver",
+    "NmeaFramer",
+    "format_sentence",
+    "make_driver",
+    "xor_checksum",
+]
 
 #: The table's device conventions, built once (rows are static); shared read-only by all drivers.
 _CONVENTIONS: Mapping[str, str] = MappingProxyType(conventions())

@@ -2,7 +2,9 @@
 
 The framer knows the sentence *envelope* only (``$``/``!`` start, printable ASCII body, optional
 ``*hh`` checksum, ``\\r\\n`` or ``\\n`` terminator, a maximum length); what the fields mean is the
-business of :mod:`drivers.nmea0183.sentences`.
+business of :mod:`drivers.nmea0183.sentences`. The envelope's two primitives are here for every
+writer of NMEA too (the simulator, the UDP output): :func:`xor_checksum` and
+:func:`format_sentence`.
 
 Speed matters (a 25 Hz MRU and a 10 Hz GNSS on one host, plus replay at many times real time), so
 the common path works on whole chunks with ``bytes.find`` and slicing and computes the checksum with
@@ -13,7 +15,7 @@ from __future__ import annotations
 
 from drivers.base import Counters, Frame
 
-__all__ = ["DEFAULT_MAX_LENGTH", "NmeaFramer"]
+__all__ = ["DEFAULT_MAX_LENGTH", "NmeaFramer", "format_sentence", "xor_checksum"]
 
 #: Default longest accepted sentence, delimiters included. NMEA 0183 caps a sentence at 82 bytes,
 #: but proprietary attitude sentences ($PASHR with its accuracy tail, $PSXN ...) and high-precision
@@ -39,9 +41,22 @@ del _v, _hi, _lo, _h, _l
 _PRINTABLE = bytes(range(0x20, 0x7F))
 
 
-def _xor_checksum(body: bytes) -> int:
-    """XOR of all bytes of ``body``.
+def xor_checksum(body: bytes) -> int:
+    """The NMEA 0183 checksum: the XOR of all bytes of ``body``.
 
+    Parameters
+    ----------
+    body : bytes
+        What lies between the start character and ``*`` (``$`` and ``*`` excluded); also the
+        body of an IEC 61162-450 tag block between ``\\`` and ``*``.
+
+    Returns
+    -------
+    int
+        0..255, written as two upper-case hex digits after ``*``.
+
+    Notes
+    -----
     A prefix-XOR scan on one big integer: after ``x ^= x >> 8*2**i`` for i = 0..k-1 the lowest byte
     holds the XOR of the first 2**k bytes. Seven fixed steps cover 128 bytes, about 0.5 us in
     CPython against 1.2 us for ``functools.reduce(operator.xor, body)``.
@@ -62,6 +77,32 @@ def _xor_checksum(body: bytes) -> int:
         x ^= x >> shift
         shift <<= 1
     return x & 0xFF
+
+
+def format_sentence(body: str, checksum: bool = True) -> bytes:
+    """A whole sentence: ``$`` + ``body`` + ``*hh\\r\\n``, ``hh`` its :func:`xor_checksum`.
+
+    Parameters
+    ----------
+    body : str
+        The sentence between ``$`` and ``*`` (``"HEHDT,123.40,T"``), ASCII.
+    checksum : bool
+        False for ``$body\\r\\n`` with no ``*hh`` (as Furuno version 1.5 devices send).
+
+    Returns
+    -------
+    bytes
+        The sentence as it goes on the wire.
+
+    Raises
+    ------
+    UnicodeEncodeError
+        For a body that is not ASCII.
+    """
+    raw = body.encode("ascii")
+    if not checksum:
+        return b"$" + raw + b"\r\n"
+    return b"$" + raw + b"*" + b"%02X" % xor_checksum(raw) + b"\r\n"
 
 
 class NmeaFramer:
@@ -274,7 +315,7 @@ class NmeaFramer:
                     c.malformed += 1
                     continue
                 if star <= 129:
-                    # _xor_checksum(line[1:star]), inline (a body of at most 128 bytes)
+                    # xor_checksum(line[1:star]), inline (a body of at most 128 bytes)
                     x = int.from_bytes(line[1:star], "little")
                     x ^= x >> 8
                     x ^= x >> 16
@@ -286,7 +327,7 @@ class NmeaFramer:
                     if x & 0xFF != expect:
                         c.checksum_errors += 1
                         continue
-                elif _xor_checksum(line[1:star]) != expect:
+                elif xor_checksum(line[1:star]) != expect:
                     c.checksum_errors += 1
                     continue
             elif b"*" in line[1:cend] or cend == 1:

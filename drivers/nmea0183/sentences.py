@@ -50,6 +50,7 @@ from dataclasses import dataclass, field
 from datetime import date
 
 from drivers.base import (
+    MAX_KINDS,
     Counters,
     DeviceTime,
     Heading,
@@ -58,6 +59,7 @@ from drivers.base import (
     Position,
     Velocity,
     WaterSpeed,
+    count_kind,
 )
 
 __all__ = [
@@ -105,11 +107,6 @@ class SentenceState:
 
 
 StatefulDecodeFn = Callable[[list[str], SentenceState], list[Payload]]
-
-#: Distinct ``by_kind`` keys kept; further kinds are counted under ``"OTHER"`` so that a stream of
-#: ever-new proprietary addresses cannot grow the counters without bound.
-MAX_KINDS = 256
-
 
 @dataclass(frozen=True, slots=True)
 class Row:
@@ -876,13 +873,6 @@ _DISPATCH: dict[str, tuple[str, Row | None]] = {}
 _DISPATCH_SIZE = 1024
 
 
-def _count_kind(counters: Counters, kind: str) -> None:
-    by_kind = counters.by_kind
-    if kind not in by_kind and len(by_kind) >= MAX_KINDS:
-        kind = "OTHER"
-    by_kind[kind] = by_kind.get(kind, 0) + 1
-
-
 def decode_sentence(data: bytes, counters: Counters, state: SentenceState | None = None
                     ) -> list[Payload]:
     """Decode one framed sentence (``$...*hh\\r\\n``) and count the outcome in ``counters``.
@@ -951,7 +941,7 @@ def decode_sentence(data: bytes, counters: Counters, state: SentenceState | None
     if seen is not None:
         by_kind[kind] = seen + 1
     else:
-        _count_kind(counters, kind)
+        count_kind(counters, kind)
     if row is None or row.decode is None:
         counters.unknown += 1
         return []

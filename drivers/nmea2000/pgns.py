@@ -42,6 +42,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 from drivers.base import (
+    MAX_KINDS,
     Counters,
     DeviceTime,
     Heading,
@@ -50,6 +51,7 @@ from drivers.base import (
     Position,
     Velocity,
     WaterSpeed,
+    count_kind,
 )
 
 __all__ = ["FAST_PGNS", "MAX_KINDS", "PGNS", "DecodeFn", "Row", "conventions", "decode_message",
@@ -57,10 +59,6 @@ __all__ = ["FAST_PGNS", "MAX_KINDS", "PGNS", "DecodeFn", "Row", "conventions", "
 
 #: ``(data, source) -> payloads``; ``source`` is the payloads' ``source`` string.
 DecodeFn = Callable[[bytes, str], list[Payload]]
-
-#: Distinct ``by_kind`` keys kept; further PGNs are counted under ``"OTHER"``.
-MAX_KINDS = 256
-
 
 @dataclass(frozen=True, slots=True)
 class Row:
@@ -312,13 +310,6 @@ def conventions() -> dict[str, str]:
     return {str(pgn): row.convention for pgn, row in PGNS.items()}
 
 
-def _count_kind(counters: Counters, kind: str) -> None:
-    by_kind = counters.by_kind
-    if kind not in by_kind and len(by_kind) >= MAX_KINDS:
-        kind = "OTHER"
-    by_kind[kind] = by_kind.get(kind, 0) + 1
-
-
 _KIND = {pgn: str(pgn) for pgn in PGNS}
 
 
@@ -336,7 +327,7 @@ def decode_message(pgn: int, data: bytes, source: str, counters: Counters) -> li
     counters : Counters
         Updated in place.
     """
-    _count_kind(counters, _KIND.get(pgn) or str(pgn))
+    count_kind(counters, _KIND.get(pgn) or str(pgn))
     row = PGNS.get(pgn)
     if row is None:
         counters.unknown += 1

@@ -22,16 +22,16 @@ import logging
 import socket
 from collections.abc import Mapping, Sequence
 
+from drivers.nmea0183.framer import xor_checksum
 from gateway.samples import Record
 
 log = logging.getLogger(__name__)
 
 
 def _cks(body: str) -> str:
-    x = 0
-    for b in body.encode("ascii", "replace"):
-        x ^= b
-    return f"{x:02X}"
+    """The ``hh`` of a sentence or tag block: the driver's checksum of what is sent (a character
+    outside ASCII goes as ``?``, so it is checksummed as ``?``)."""
+    return f"{xor_checksum(body.encode('ascii', 'replace')):02X}"
 
 
 def _f(v: object, fmt: str) -> str:

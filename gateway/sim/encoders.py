@@ -11,14 +11,16 @@ driver.
 
 What is here:
 
-* NMEA 0183 sentences, ``$`` through ``\\r\\n``: HDT, THS, HDG, ROT, VTG, RMC, ZDA, GGA, VHW and
-  the attitude sentences PASHR, PSXN,20/23/24, PHTRO, PHLIN, PHSPD, PFEC,GPatt/GPhve, XDR;
+* NMEA 0183 sentences, ``$`` through ``\\r\\n`` (:func:`nmea`, the driver's ``format_sentence``):
+  HDT, THS, HDG, ROT, VTG, RMC, ZDA, GGA, VHW and the attitude sentences PASHR, PSXN,20/23/24,
+  PHTRO, PHLIN, PHSPD, PFEC,GPatt/GPhve, XDR;
 * TSS1 (27 ASCII bytes) and Kongsberg EM3000 (10 binary bytes);
-* UBX frames (NAV-PVT, NAV-VELNED, any class/id), to interleave with NMEA on one port;
+* UBX frames (NAV-PVT, NAV-VELNED, any class/id), to interleave with NMEA on one port, with the
+  driver's :func:`~drivers.ubx.ubx_checksum`;
 * NMEA 2000: PGN payloads (126992, 127250, 127251, 127252, 127257, 129025, 129026, 130578), the
-  29-bit identifier of priority/PGN/source (:func:`n2k_id`) and the fast-packet split
-  (:func:`fast_packet`), :func:`n2k_frames` for both, and :func:`can_frame_bits` (a frame's length
-  on the bus);
+  29-bit identifier of priority/PGN/source (:func:`n2k_id`, the driver's ``make_id``) and the
+  fast-packet split (:func:`fast_packet`, the driver's ``split_fast_packet``), :func:`n2k_frames`
+  for both, and :func:`can_frame_bits` (a frame's length on the bus);
 * MAVLink v2 packets (ATTITUDE, HIGHRES_IMU, GPS_RAW_INT, GLOBAL_POSITION_INT, SYSTEM_TIME),
   packed by pymavlink's generated dialect (``MAVLink(None)``: no file, no ``mavutil``, no clock)
   with the sequence number, system and component id given.
@@ -57,9 +59,7 @@ rate).
 
 from __future__ import annotations
 
-import functools
 import math
-import operator
 import struct
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
@@ -69,7 +69,13 @@ from types import MappingProxyType
 
 from pymavlink.dialects.v20 import common as _mavlink
 
+# The wire primitives are the drivers' own (one copy each): what the simulator frames is framed
+# exactly as the gateway unframes it. Re-exported under the names the simulator has used.
+from drivers.nmea0183.framer import format_sentence as nmea
 from drivers.nmea0183.sentences import PASHR_HEAVE_SIGN
+from drivers.nmea2000.fastpacket import split_fast_packet as fast_packet
+from drivers.nmea2000.ids import make_id as n2k_id
+from drivers.ubx import ubx_checksum
 
 __all__ = [
     "BUS_TRANSPORTS",
@@ -147,15 +153,6 @@ _NS_PER_DAY = 86_400 * _NS_PER_S
 # ---------------------------------------------------------------------------------------------
 # Number formatting
 # ---------------------------------------------------------------------------------------------
-
-
-def nmea(body: str, checksum: bool = True) -> bytes:
-    """``$`` + body + ``*hh\\r\\n`` (the XOR checksum of the body); ``$body\\r\\n`` without
-    ``checksum`` (as Furuno version 1.5 sends)."""
-    if not checksum:
-        return f"${body}\r\n".encode("ascii")
-    ck = functools.reduce(operator.xor, body.encode("ascii"), 0)
-    return f"${body}*{ck:02X}\r\n".encode("ascii")
 
 
 def steps(x: float | Fraction, per_unit: int | Fraction) -> int:
@@ -461,15 +458,6 @@ def _norm(*v: int) -> int:
     return round(math.hypot(*v))
 
 
-def ubx_checksum(body: bytes) -> bytes:
-    """8-bit Fletcher over class, id, length and payload (u-blox interface description)."""
-    a = b = 0
-    for x in body:
-        a = (a + x) & 0xFF
-        b = (b + a) & 0xFF
-    return bytes((a, b))
-
-
 def ubx(cls: int, mid: int, payload: bytes) -> bytes:
     """A UBX frame: B5h 62h, class, id, length LE, payload, CK_A, CK_B."""
     body = struct.pack("<BBH", cls, mid, len(payload)) + payload
@@ -550,44 +538,9 @@ def nav_velned(*, vn_m_s: float = 0.0, ve_m_s: float = 0.0, vd_m_s: float = 0.0,
 #: ``drivers.nmea2000.FAST_PGNS``).
 N2K_FAST_PGNS: frozenset[int] = frozenset({130578})
 
-_N2K_BROADCAST = 255
 _I16_NA = 0x7FFF
 _U16_NA = 0xFFFF
 _I32_NA = 0x7FFFFFFF
-
-
-def n2k_id(priority: int, pgn: int, source: int, destination: int = _N2K_BROADCAST) -> int:
-    """The 29-bit CAN identifier ``priority(3) EDP DP PF PS source(8)`` of a message.
-
-    A PGN whose PDU format (bits 8..15) is below 240 is addressed (PDU1): the destination goes
-    in PS and the PGN's low byte must be 0; otherwise (PDU2) PS belongs to the PGN and the
-    message goes to everyone.
-    """
-    _check("priority", priority, 0, 7)
-    _check("PGN", pgn, 0, 0x3FFFF)
-    _check("source", source, 0, 255)
-    _check("destination", destination, 0, 255)
-    if (pgn >> 8) & 0xFF < 240:
-        if pgn & 0xFF:
-            raise ValueError(f"PGN {pgn} is addressed (PDU1) and must have a low byte of 0")
-        return priority << 26 | pgn << 8 | destination << 8 | source
-    return priority << 26 | pgn << 8 | source
-
-
-def fast_packet(message: bytes, sequence: int) -> list[bytes]:
-    """The 8-byte frames of ``message`` sent as fast packet ``sequence`` (0..7).
-
-    Each frame's first byte is ``sequence << 5 | index``; frame 0 then carries the length and 6
-    bytes, each further frame 7; the last is padded with FFh. At most 223 bytes.
-    """
-    n = len(message)
-    _check("fast-packet length", n, 1, 223)
-    _check("fast-packet sequence", sequence, 0, 7)
-    head = sequence << 5
-    out = [bytes((head, n)) + message[:6]]
-    for index, pos in enumerate(range(6, n, 7), start=1):
-        out.append(bytes((head | index,)) + message[pos:pos + 7])
-    return [f + b"\xff" * (8 - len(f)) for f in out]
 
 
 def n2k_frames(pgn: int, message: bytes, source: int, priority: int = 2,

@@ -17,6 +17,8 @@ import termios
 import tty
 from pathlib import Path
 
+from drivers.nmea0183.framer import format_sentence
+
 
 class VirtualSerialPort:
     """A pty pair whose slave is reachable at ``link``.
@@ -97,14 +99,6 @@ class VirtualSerialPort:
         self.unplug()
 
 
-def nmea_checksum(body: str) -> str:
-    """The two-hex-digit XOR checksum of the characters between ``$`` and ``*``."""
-    x = 0
-    for ch in body.encode("ascii"):
-        x ^= ch
-    return f"{x:02X}"
-
-
 def nmea_sentence(body: str) -> bytes:
-    """``$`` + body + ``*hh\\r\\n``."""
-    return f"${body}*{nmea_checksum(body)}\r\n".encode("ascii")
+    """``$`` + body + ``*hh\\r\\n`` (:func:`drivers.nmea0183.framer.format_sentence`)."""
+    return format_sentence(body)

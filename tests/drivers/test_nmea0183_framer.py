@@ -11,7 +11,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from drivers.base import Counters, Frame
-from drivers.nmea0183.framer import DEFAULT_MAX_LENGTH, NmeaFramer, _xor_checksum
+from drivers.nmea0183.framer import DEFAULT_MAX_LENGTH, NmeaFramer
+from drivers.nmea0183.framer import xor_checksum as _xor_checksum
 
 
 def sentence(body: str, term: bytes = b"\r\n", lower: bool = False) -> bytes:
