@@ -42,8 +42,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from gateway.sync.budget import SensorSigmas
-from gateway.sync.simulate import (
+from gateway.sim.transits import (
     UTC0_NS,
     PipelineFigures,
     Transit,
@@ -52,6 +51,7 @@ from gateway.sync.simulate import (
     shortened_demo,
     simulate_transit,
 )
+from gateway.sync.budget import SensorSigmas
 from gateway.sync.synchroniser import (
     BatchVelocity,
     BodyVelocity,

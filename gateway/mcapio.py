@@ -939,7 +939,7 @@ class _FileReader:
     def __init__(
         self,
         status: FileStatus,
-        topics: frozenset[str] | None,
+        topics: Callable[[str], bool] | None,
         on_truncated: Callable[[FileStatus], None] | None = None,
     ) -> None:
         self.path = status.path
@@ -976,7 +976,7 @@ class _FileReader:
             schema=parsed,
             metadata=dict(c.metadata),
         )
-        if self.topics is not None and ch.topic not in self.topics:
+        if self.topics is not None and not self.topics(ch.topic):
             kind = _LEAVE_OUT
         elif ch.message_encoding != "json":
             kind = _SKIP
@@ -1193,7 +1193,7 @@ class MessageStream(Iterator[DecodedMessage]):
     def __init__(
         self,
         paths: list[Path],
-        topics: frozenset[str] | None,
+        topics: Callable[[str], bool] | None,
         reorder_window_ns: int,
         on_truncated: Callable[[FileStatus], None] | None = None,
         reorder_max_messages: int = REORDER_MAX_MESSAGES,
@@ -1286,7 +1286,7 @@ def _paths(paths: PathLike | Iterable[PathLike]) -> list[Path]:
 
 def iter_messages(
     paths: PathLike | Iterable[PathLike],
-    topics: Iterable[str] | None = None,
+    topics: Iterable[str] | Callable[[str], bool] | None = None,
     *,
     reorder_window_s: float = 10.0,
     reorder_max_messages: int = REORDER_MAX_MESSAGES,
@@ -1298,8 +1298,9 @@ def iter_messages(
     ----------
     paths : path or iterable of paths
         The files (e.g. the rotated files of one run, in any order).
-    topics : iterable of str, optional
-        Only these topics (all by default).
+    topics : iterable of str, or callable, optional
+        Only these topics (all by default); or a predicate of the topic, asked once per channel
+        (replay copies topics it cannot list before reading).
     reorder_window_s : float
         How far back a file's messages may be out of log-time order and still be sorted (the
         recorder writes in submission order). Memory grows with this window times the message
@@ -1325,7 +1326,11 @@ def iter_messages(
         At once, when a path is not a regular file, cannot be opened or is not MCAP at all. A
         truncated or partly corrupt file never raises: it is read as far as it goes.
     """
-    wanted = None if topics is None else frozenset([topics] if isinstance(topics, str) else topics)
+    wanted: Callable[[str], bool] | None
+    if topics is None or callable(topics):
+        wanted = topics
+    else:
+        wanted = frozenset([topics] if isinstance(topics, str) else topics).__contains__
     return MessageStream(_paths(paths), wanted, int(reorder_window_s * 1e9), on_truncated,
                          max(1, int(reorder_max_messages)))
 

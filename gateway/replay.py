@@ -10,6 +10,12 @@ Determinism: the output is written by :class:`DeterministicWriter`, which never 
 clock (chunks close by size only), so the same recording, config and version give a
 byte-identical file. Memory is bounded: messages stream through, nothing is collected.
 
+What reaches the output: the decoded per-sensor topics and events replay makes from the raw
+topics, the processors' records, and every input topic the gateway neither consumes nor derives
+(:func:`passes_through`: the simulator's ``/truth/...`` in a simulated recording), their messages
+copied as they are with the schema stored in the input (not their channel metadata). The live
+run's own derived topics are left out: replay makes them again.
+
 Gaps (a raw topic silent for longer than ``gap_s``) are reported and written to
 ``/gateway/events``; they are never bridged: the driver's partial state is reset across them.
 
@@ -32,10 +38,10 @@ from __future__ import annotations
 import json
 import sys
 import time
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Container, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO, Protocol
+from typing import IO, Any, Protocol
 
 from drivers import DRIVERS
 from gateway import __version__
@@ -99,6 +105,7 @@ class DeterministicWriter:
             self._w.add_metadata(name, dict(data))
         self._schemas: dict[str, int] = {}
         self._declared: dict[str, tuple[str, dict[str, str]]] = {}
+        self._bodies: dict[str, Mapping[str, Any]] = {}
 
     @property
     def messages(self) -> int:
@@ -108,11 +115,19 @@ class DeterministicWriter:
     def declare(self, topic: str, schema: str, metadata: Mapping[str, str]) -> None:
         self._declared.setdefault(topic, (schema, dict(metadata)))
 
+    def adopt_schema(self, name: str, body: Mapping[str, Any] | None) -> None:
+        """The body to store for schema ``name`` of a topic copied through: that of the input
+        (the first one given is kept)."""
+        if body is not None:
+            self._bodies.setdefault(name, body)
+
     def _channel(self, topic: str, schema: str) -> None:
         schema, meta = self._declared.get(topic, (schema, {}))
         sid = self._schemas.get(schema)
         if sid is None:
-            body = SCHEMAS.get(schema) or {"$schema": DRAFT, "title": schema}
+            # A copied topic keeps its input's schema, whatever this process has imported.
+            body = (self._bodies.get(schema) or SCHEMAS.get(schema)
+                    or {"$schema": DRAFT, "title": schema})
             sid = self._w.register_schema(
                 schema, "jsonschema", json.dumps(body, separators=(",", ":")).encode())
             self._schemas[schema] = sid
@@ -236,10 +251,6 @@ class Replayer:
         self._last: dict[str, int] = {}
         self._damaged: list[tuple[FileStatus, list[str]]] = []
 
-    #: topics copied from the input to the output as they are (the simulator's truth, so that a
-    #: replayed file can be compared with it)
-    PASS_THROUGH = ("/truth/",)
-
     def finish(self) -> None:
         """End of input: processors with a ``finish()`` emit what they still hold; then an event
         per damaged file, at the last raw time replayed (the reader reports a file once it has
@@ -263,9 +274,10 @@ class Replayer:
 
     def feed(self, m: DecodedMessage) -> None:
         """One recorded message; ``/raw/<sensor>`` of configured sensors go through the drivers,
-        ``/truth/...`` is copied, the rest (the live run's derived topics) is left out."""
+        a topic the gateway neither consumes nor derives (:func:`passes_through`) is copied, the
+        rest (the live run's derived topics) is left out."""
         if not m.topic.startswith("/raw/"):
-            if m.topic.startswith(self.PASS_THROUGH):
+            if passes_through(m.topic, self.pipelines):
                 self._sink([Record(m.topic, m.schema, m.log_time_ns, m.publish_time_ns,
                                    m.message)])
             return
@@ -351,6 +363,42 @@ def _damage(fs: FileStatus, limit: int = 3) -> list[str]:
     return out
 
 
+#: The gateway's own topic namespaces (INTERFACES.md, "Topics"): the raw input, its health and
+#: events, the synchronisation's and the estimators' topics. Replay consumes or derives these.
+GATEWAY_NAMESPACES = frozenset({"raw", "gateway", "nav", "waves"})
+
+
+def passes_through(topic: str, sensors: Container[str]) -> bool:
+    """Whether replay copies an input topic to its output as it is.
+
+    Replay consumes ``/raw/<sensor>`` and makes again the decoded per-sensor topics
+    (``/<sensor>/...``), the gateway's status and events and the processors' topics; any other
+    topic (the simulator's ``/truth/...``, a topic written by another tool) is not the gateway's
+    to recompute and is copied, so that a replayed file can be compared with it.
+
+    Parameters
+    ----------
+    topic : str
+        An input topic.
+    sensors : container of str
+        The configured sensor names.
+
+    Returns
+    -------
+    bool
+    """
+    head = topic[1:].split("/", 1)[0] if topic.startswith("/") else ""
+    return head != "" and head not in GATEWAY_NAMESPACES and head not in sensors
+
+
+def _replay_topics(cfg: GatewayConfig) -> Callable[[str], bool]:
+    """Whether replay reads a topic: ``/raw/<sensor>`` of the configured sensors, and those that
+    :func:`passes_through` (a predicate: the copied topics are not known before reading)."""
+    raw = frozenset(f"/raw/{s.name}" for s in cfg.sensors)
+    sensors = frozenset(s.name for s in cfg.sensors)
+    return lambda topic: topic in raw or passes_through(topic, sensors)
+
+
 #: Times at or past this (2^63 ns, the year 2262) do not fit the int64 ns used everywhere.
 _TIME_LIMIT_NS = 1 << 63
 _CAN_ID_LIMIT = 1 << 29
@@ -416,13 +464,11 @@ def replay(paths: Sequence[Path], out: Path | None, cfg: GatewayConfig | None = 
                 parts.append(f"recorded but not configured: {', '.join(extra)}")
             raise ConfigError(cfg.path, "sensors", "sensor names do not match the recording ("
                               + "; ".join(parts) + ")")
-    from gateway.sim.truth import TRUTH_TOPICS
-
-    # Only what replay uses is decoded: the raw topics of the configured sensors and the truth.
-    wanted = [f"/raw/{s.name}" for s in cfg.sensors] + list(TRUTH_TOPICS)
+    # Only what replay uses is decoded: the raw topics of the configured sensors and the topics
+    # copied through.
     # Opened (every file probed) before the output is: an input that is not MCAP leaves no
     # output behind. The reader reports damaged files once ``rp`` exists.
-    stream = iter_messages(paths, wanted, on_truncated=lambda fs: rp.damaged_file(fs))
+    stream = iter_messages(paths, _replay_topics(cfg), on_truncated=lambda fs: rp.damaged_file(fs))
     writer = None
     if out is not None:
         try:
@@ -459,6 +505,8 @@ def replay(paths: Sequence[Path], out: Path | None, cfg: GatewayConfig | None = 
                 # a duration it cannot take.
                 while (delay := due - time.perf_counter()) > 0:
                     time.sleep(min(delay, 1.0))
+            if writer is not None and not m.topic.startswith("/raw/"):
+                writer.adopt_schema(m.schema, m.channel.schema)
             rp.feed(m)
             if show:
                 now = time.perf_counter()

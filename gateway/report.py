@@ -11,7 +11,7 @@ Plotting needs matplotlib, an optional extra (``pip install 'ship-sensor-gateway
 never a dependency of the daemon: it is imported inside :func:`make_report` only, through the
 object-oriented API (no pyplot, no global backend).
 
-Truth topics (written by :mod:`gateway.sim.truth`) are read defensively: ``/truth/sea``
+Truth topics (the simulator writes them) are read defensively: ``/truth/sea``
 ``hs_m`` and ``systems[]`` of {kind, hs_m, tp_s, gamma, dir_to_deg}; ``/truth/vessel``
 ``heading_deg`` and ``rel_dir_deg[]`` (one per system). Missing or malformed fields are skipped;
 a value that is there but is not a finite number (a string, a list, infinity, an integer too
@@ -176,7 +176,7 @@ def _read(paths: Sequence[PathLike], num: _Values, damaged: list[str]
 
 
 def _truth_spectrum(systems: Iterable[dict[str, Any]], omega: np.ndarray) -> np.ndarray | None:
-    from gateway.sim.sea import jonswap
+    from gateway.spectra import jonswap
 
     total = np.zeros_like(omega)
     found = False

@@ -8,10 +8,13 @@ live:
 - one schema per payload dataclass of :mod:`drivers.base` (``gateway.Heading``, ``gateway.Motion``,
   ...), *derived* from the dataclass fields, so that adding a payload type to
   :data:`drivers.base.Payload` adds its schema without touching this file;
-- ``gateway.Status`` and ``gateway.Event``: the gateway's own health and its discrete events.
+- ``gateway.Status`` and ``gateway.Event``: the gateway's own health and its discrete events;
+- the synchronisation's and the estimators' topics (``gateway.BodyVelocity`` ...).
 
 :data:`SCHEMAS` maps the name to the schema as a plain ``dict`` (JSON-ready); the recorder writes it
-into every file.
+into every file. It is also a registry: a component outside the product (the simulator's truth
+topics) adds its own with :func:`register_schemas` when it is imported, so that the product never
+imports it.
 """
 
 from __future__ import annotations
@@ -29,6 +32,7 @@ __all__ = [
     "SCHEMAS",
     "dataclass_schema",
     "payload_types",
+    "register_schemas",
     "schema_for_payload",
 ]
 
@@ -346,13 +350,35 @@ def _build() -> dict[str, dict[str, Any]]:
     out["gateway.Status"] = _status()
     out["gateway.Event"] = _event()
     out.update(_derived())
-    # The simulator's truth topics: defined beside the simulator, registered here so that every
-    # writer (live recorder, offline, replay) stores the same schemas.
-    from gateway.sim.truth import TRUTH_SCHEMAS
-
-    out.update(TRUTH_SCHEMAS)
     return out
 
 
-#: Schema name -> JSON Schema (draft 2020-12). Treat as read-only.
+#: Schema name -> JSON Schema (draft 2020-12): the product's, and those added by
+#: :func:`register_schemas`. Treat as read-only otherwise.
 SCHEMAS: dict[str, dict[str, Any]] = _build()
+
+
+def register_schemas(schemas: Mapping[str, Mapping[str, Any]]) -> None:
+    """Add schemas defined outside the product (the simulator's truth topics) to :data:`SCHEMAS`.
+
+    Every writer looks its schemas up in :data:`SCHEMAS`, so a registered schema is stored the
+    same way by all of them. Registering the same schema again is a no-op (modules are imported
+    once, but a test may reload one).
+
+    Parameters
+    ----------
+    schemas : mapping
+        Schema name -> JSON Schema (a JSON-ready mapping).
+
+    Raises
+    ------
+    ValueError
+        A name is already registered with a different schema: one name means one schema in
+        every file.
+    """
+    for name, schema in schemas.items():
+        have = SCHEMAS.get(name)
+        if have is not None and have != schema:
+            raise ValueError(f"schema {name!r} is already registered with a different body")
+    for name, schema in schemas.items():
+        SCHEMAS.setdefault(name, dict(schema))

@@ -1,6 +1,6 @@
 """The fast path: a scenario straight to the MCAP file the gateway would have recorded, no waiting.
 
-:func:`write_recording` runs the scenario's devices (:class:`gateway.sim.runner.Simulation`) and
+:func:`write_recording` runs the scenario's devices (:class:`gateway.sim.simulation.Simulation`) and
 feeds every transmission, at the simulated time its first byte arrives, to the gateway's own
 :class:`~gateway.pipeline.SensorPipeline` (the real driver's framer and decoder, the real
 stamping), and writes what the pipeline publishes, as the gateway's recorder lays a file out:
@@ -52,9 +52,9 @@ from gateway.recorder import encode_message
 from gateway.samples import Record, Sample
 from gateway.schemas import DRAFT, SCHEMAS
 from gateway.sim.devices import Transmission
-from gateway.sim.runner import Simulation
 from gateway.sim.scenario import DEFAULT_RUN_DIR, DeviceSpec, Scenario
-from gateway.sim.truth import TRUTH_SCHEMAS, TRUTH_TOPICS, truth_metadata
+from gateway.sim.simulation import Simulation
+from gateway.sim.truth import TRUTH_TOPICS, truth_metadata
 from gateway.transports.base import Backoff
 from gateway.transports.udp import parse_mavlink_url
 
@@ -174,8 +174,8 @@ class _McapOut:
     def declare(self, topic: str, schema: str, metadata: Mapping[str, str]) -> None:
         sid = self.schemas.get(schema)
         if sid is None:
-            body = SCHEMAS.get(schema) or TRUTH_SCHEMAS.get(schema) or {"$schema": DRAFT,
-                                                                        "title": schema}
+            # The truth schemas are in SCHEMAS too: gateway.sim.truth registers them.
+            body = SCHEMAS.get(schema) or {"$schema": DRAFT, "title": schema}
             data = json.dumps(body, separators=(",", ":")).encode()
             sid = self.schemas[schema] = self.writer.register_schema(schema, "jsonschema", data)
         cid = self.writer.register_channel(topic, "json", sid, dict(metadata))

@@ -1,7 +1,8 @@
 """The real-time simulator: the scenario's devices on their links, each byte and frame on time.
 
-:class:`Simulation` computes the run ahead in chunks (vectorised physics, every device's
-transmissions, the truth records); :class:`SimRunner` puts them on the wire in real time:
+:class:`~gateway.sim.simulation.Simulation` computes the run ahead in chunks (vectorised physics,
+every device's transmissions, the truth records); :class:`SimRunner` puts them on the wire in real
+time:
 
 * a generator thread keeps the next chunk (10 s by default) ready;
 * a pacer thread owns the ports. A transmission's k-th byte is due at ``t_first + k * 10 /
@@ -51,10 +52,11 @@ import can
 from gateway import __version__
 from gateway.recorder import Recorder
 from gateway.samples import Record
-from gateway.sim.devices import DeviceSim, PortEvent, SimModel, Transmission
+from gateway.sim.devices import SimModel, Transmission
 from gateway.sim.ports import VirtualSerialPort
 from gateway.sim.scenario import DEFAULT_RAO, Scenario
-from gateway.sim.truth import TRUTH_TOPICS, TruthSource, truth_metadata
+from gateway.sim.simulation import Chunk, Simulation
+from gateway.sim.truth import TRUTH_TOPICS, truth_metadata
 
 __all__ = [
     "Chunk",
@@ -66,66 +68,6 @@ __all__ = [
 ]
 
 log = logging.getLogger(__name__)
-
-
-# ---------------------------------------------------------------------------------------------
-# The run, chunk by chunk (no I/O, no clocks: the offline writer uses it too)
-# ---------------------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True, slots=True)
-class Chunk:
-    """Everything scheduled in ``[t0, t1)``: transmissions per device (some may start at or
-    after ``t1`` when a line was busy) and the truth records."""
-
-    t0: float
-    t1: float
-    transmissions: dict[str, list[Transmission]]
-    truth: list[Record]
-
-
-class Simulation:
-    """A scenario's devices and truth, advanced chunk by chunk.
-
-    Parameters
-    ----------
-    scenario : Scenario
-    start_utc_ns : int
-        UTC of t = 0 (the devices' time tags and the truth's times).
-    duration_s : float, optional
-        End of the run; None runs on.
-    """
-
-    def __init__(self, scenario: Scenario, start_utc_ns: int,
-                 duration_s: float | None = None) -> None:
-        self.scenario = scenario
-        self.start_utc_ns = int(start_utc_ns)
-        self.duration_s = duration_s
-        self.model = SimModel(scenario)
-        self.devices = [DeviceSim(d, i, self.model, scenario.faults, start_utc_ns)
-                        for i, d in enumerate(scenario.devices)]
-        self.truth = TruthSource(self.model, start_utc_ns)
-        self.t = 0.0
-
-    @property
-    def port_events(self) -> list[PortEvent]:
-        """Every unplug/plug of the run, in time order."""
-        return sorted((e for d in self.devices for e in d.port_events), key=lambda e: e.t_s)
-
-    @property
-    def done(self) -> bool:
-        return self.duration_s is not None and self.t >= self.duration_s
-
-    def next_chunk(self, length_s: float) -> Chunk:
-        """Advance by ``length_s`` (less at the end of the run)."""
-        t0 = self.t
-        t1 = t0 + length_s
-        if self.duration_s is not None:
-            t1 = min(t1, self.duration_s)
-        tx = {d.name: d.advance(t1) for d in self.devices}
-        truth = self.truth.records(t1)
-        self.t = t1
-        return Chunk(t0, t1, tx, truth)
 
 
 def _toml_str(s: str) -> str:

@@ -25,8 +25,10 @@ Topics (``json`` messages, jsonschema schemas :data:`TRUTH_SCHEMAS`; ``log_time`
     ``latency_s`` and ``delay_s``, and ``receive_age_difference_s`` = (latency + delay) of the
     compass - that of the GPS, the difference of data age at the same receive time.
 
-The schema names are not in :data:`gateway.schemas.SCHEMAS` (yet): a :class:`gateway.recorder.
-Recorder` writes a title-only schema for them, the offline writer writes these.
+Importing this module registers :data:`TRUTH_SCHEMAS` in :data:`gateway.schemas.SCHEMAS`
+(:func:`gateway.schemas.register_schemas`): the simulator adds its topics to the product's
+registry, the product never imports the simulator. Replay copies these topics through with the
+schema stored in its input.
 """
 
 from __future__ import annotations
@@ -37,6 +39,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from gateway.samples import Record
+from gateway.schemas import register_schemas
 
 if TYPE_CHECKING:  # annotations only: the daemon imports these schemas, not the simulator
     from gateway.sim.devices import SimModel
@@ -84,8 +87,8 @@ _SYSTEM: dict[str, Any] = {
     "required": ["kind", "hs_m", "tp_s", "gamma", "dir_to_deg", "dir_from_deg"],
 }
 
-#: Schema name -> JSON Schema (draft 2020-12) of the truth topics. To be merged into
-#: ``gateway.schemas.SCHEMAS``.
+#: Schema name -> JSON Schema (draft 2020-12) of the truth topics; registered in
+#: ``gateway.schemas.SCHEMAS`` below.
 TRUTH_SCHEMAS: dict[str, dict[str, Any]] = {
     "gateway.TruthSea": _obj(
         "gateway.TruthSea", "Simulated sea state: total Hs and each wave system",
@@ -113,6 +116,10 @@ TRUTH_SCHEMAS: dict[str, dict[str, Any]] = {
          "compass_latency_s": _NUM, "compass_delay_s": _NUM, "gps_latency_s": _NUM,
          "gps_delay_s": _NUM}),
 }
+
+
+# Every writer (live recorder, offline simulator) finds the truth schemas in the product's registry.
+register_schemas(TRUTH_SCHEMAS)
 
 
 def _wrap180(x: np.ndarray[Any, np.dtype[np.float64]]) -> np.ndarray[Any, np.dtype[np.float64]]:

@@ -16,7 +16,7 @@ from gateway.config import parse_config
 from gateway.daemon import Gateway
 from gateway.processing import SyncProcessor
 from gateway.samples import Sample
-from gateway.sim.talker import Talker
+from tests.fixtures.talker import Talker
 
 
 def _talker_and_gateway(tmp_path: Path) -> tuple[Talker, Gateway]:

@@ -19,7 +19,7 @@ from gateway.recorder import Recorder
 from gateway.replay import replay
 from gateway.samples import Record
 from gateway.sim.ports import nmea_sentence
-from gateway.sim.talker import Talker
+from tests.fixtures.talker import Talker
 
 
 @pytest.fixture(scope="module")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from gateway.sync.simulate import Transit, TransitCase, simulate_transit
+from gateway.sim.transits import Transit, TransitCase, simulate_transit
 
 #: Three turns of 1.5 deg/s at 5 m/s through a 0.5 m/s current, Hs 1.5 m, the gyro 0.3 s late,
 #: the antenna 6 m forward, 1 m to starboard and 12 m up.

@@ -8,9 +8,9 @@ import math
 import numpy as np
 import pytest
 
+from gateway.sim.transits import Transit, TransitCase, simulate_transit
 from gateway.sync.delay import DelayParams, DelayState, WindowFit, fit_delay_window
 from gateway.sync.interp import interp_linear, unwrap_deg
-from gateway.sync.simulate import Transit, TransitCase, simulate_transit
 from gateway.sync.synchroniser import estimate_delay_batch
 
 

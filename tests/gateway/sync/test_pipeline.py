@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from gateway.sync.simulate import PipelineFigures, run_pipeline, shortened_demo
+from gateway.sim.transits import PipelineFigures, run_pipeline, shortened_demo
 
 
 @pytest.fixture(scope="module")

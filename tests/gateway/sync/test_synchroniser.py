@@ -11,6 +11,7 @@ import pytest
 
 from gateway.config import parse_config
 from gateway.samples import Heading, Motion, Sample, Velocity
+from gateway.sim.transits import UTC0_NS, Transit
 from gateway.sync import (
     BodyVelocity,
     GpsCompassDelay,
@@ -21,7 +22,6 @@ from gateway.sync import (
     TimeOffset,
     body_velocity_batch,
 )
-from gateway.sync.simulate import UTC0_NS, Transit
 
 
 def _run(sync: Synchroniser, samples: Sequence[Sample], chunk: int = 37) -> list[SyncOutput]:

@@ -1,5 +1,9 @@
 """Simulated transits with known truth for the synchroniser's tests and benchmark.
 
+A fixture of the simulator, not of the product (it was ``gateway.sync.simulate``): it drives the
+product from outside (the synchroniser's samples, the offline simulator, replay and the
+processing chain), so it lives above them, where nothing of the product imports it.
+
 The physics is :mod:`gateway.sim.vessel` (track, turns, current, first-order motions, rigid-body
 kinematics of sensors at lever arms); this module only samples it the way the devices would and
 adds what devices add: white noise, the latencies (the configured part, and the compass's unknown
