@@ -18,9 +18,9 @@ RMS errors are against the simulator's truth at the reference point, over all ep
 epochs in turns (|ROT| > 0.3 deg/s). Seeds were fixed before the first run (tuning used others).
 
 Full pipeline: the same figures where the samples come off the wire, not out of
-:mod:`gateway.sync.simulate`: a :mod:`gateway.sim` scenario written offline (encoders, line
+:mod:`gateway.sim.transits`: a :mod:`gateway.sim` scenario written offline (encoders, line
 timing, latencies, the gyro's delay), replayed through the real drivers and the processing chain
-(:func:`gateway.sync.simulate.run_pipeline`), scored against the recording's ``/truth`` topics:
+(:func:`gateway.sim.transits.run_pipeline`), scored against the recording's ``/truth`` topics:
 the shortened demo of the regression test (``tests/gateway/sync/test_pipeline.py``, demo sea at
 a quarter of its Hs) and the demo scenario itself. The demo's sea makes the delay wave-limited;
 the last table is that limit alone: the estimator on the demo's physics with perfect sensors

@@ -74,7 +74,7 @@ OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK = 1, 2, 3, 4, 
 OP_METADATA, OP_DATA_END = 0x0C, 0x0F
 ABSURD = (0, 1, 2**31, 2**32 - 1, 2**32, 2**62, 2**63 - 1, 2**63, 2**64 - 1)
 TIMES_NS = (0, 1, 2**53, 2**62, 2**63 - 2, 2**63 - 1, 2**63, 2**64 - 2, 2**64 - 1)
-#: Exit statuses that are fine (INTERFACES.md): success, a gateway error, bad usage or config.
+#: Exit statuses that are fine (docs/interfaces.md): success, a gateway error, bad usage or config.
 ALLOWED = frozenset({0, 1, 2})
 # shared/corpus beside the checkout, as the tests find it (tests/corpus.py)
 CORPUS = Path(os.environ.get("GATEWAY_CORPUS") or ROOT.parent / "shared" / "corpus")

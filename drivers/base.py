@@ -5,8 +5,8 @@ chunk they arrived in, and it returns frames stamped at their *first* byte. It n
 a socket or a file, never imports asyncio, serial or can, and never raises on bad input: it counts
 it in :class:`Counters`.
 
-Payloads are already in the gateway's one convention (``INTERFACES.md``): body frame x forward, y
-starboard, z down; heave positive down, roll positive starboard down, pitch positive bow up,
+Payloads are already in the gateway's one convention (``docs/interfaces.md``): body frame x forward,
+y starboard, z down; heave positive down, roll positive starboard down, pitch positive bow up,
 headings clockwise from north in degrees, rate of turn positive to starboard in deg/s, speeds in
 m/s. A decoder row states the device's own convention; the daemon writes it into the channel
 metadata.

@@ -19,8 +19,8 @@ no Heading payload). "If a value is outside the valid range, it is assumed to be
 rejected" (Kongsberg): the decoder applies exactly that, and the gateway's own limit of +-90 deg
 for pitch; the framer uses the same ranges to tell frames from noise while it hunts.
 
-Gateway convention (``INTERFACES.md``): roll positive starboard down = port up, pitch positive bow
-up, heave positive down: roll and pitch are taken as they are, heave is negated.
+Gateway convention (``docs/interfaces.md``): roll positive starboard down = port up, pitch
+positive bow up, heave positive down: roll and pitch are taken as they are, heave is negated.
 
 Without a checksum the framer finds frames by their sync pattern (a status byte followed by
 90h), the valid ranges and, after a loss of sync, the sync pattern of the *next* frame 10 bytes

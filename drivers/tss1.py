@@ -16,10 +16,10 @@ page and the TSS DMS text quoted in UHDAS/CODAS "MAHRS diagnostics")::
 - ``M`` roll sign, ``RRRR`` roll in hundredths of a degree; a space; ``M`` pitch sign, ``PPPP``
   pitch in hundredths of a degree; ``<CR><LF>``.
 
-Signs, from the same sources: heave positive UP ("above datum", "when elevated"); roll positive
-PORT UP, starboard down; pitch positive BOW UP, stern down. The gateway (``INTERFACES.md``): heave
-positive down, roll positive starboard down, pitch positive bow up. So heave is negated and roll
-and pitch are taken as they are.
+Signs, from the same sources: heave positive UP ("above datum", "when elevated"); roll positive PORT
+UP, starboard down; pitch positive BOW UP, stern down. The gateway (``docs/interfaces.md``): heave
+positive down, roll positive starboard down, pitch positive bow up. So heave is negated and roll and
+pitch are taken as they are.
 
 TSS1 has no checksum. The framer therefore accepts only bytes that match the layout exactly, and
 resynchronises on ``:`` (which cannot occur inside a frame); the decoder rejects values outside

@@ -1,7 +1,7 @@
 """The ``gateway`` command: run, demo, simulate, inspect, check-config.
 
-Exit status (``INTERFACES.md``): 0 on success, 2 on bad usage or a bad config (the message names
-the file, key and reason), 1 on any other failure.
+Exit status (``docs/interfaces.md``): 0 on success, 2 on bad usage or a bad config (the message
+names the file, key and reason), 1 on any other failure.
 """
 
 from __future__ import annotations

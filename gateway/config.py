@@ -2,8 +2,9 @@
 
 Every problem is a :class:`~gateway.errors.ConfigError` naming the file, the dotted key and the
 reason; the CLI turns it into exit status 2. Unknown keys are errors (a typo must not silently
-disable a sensor). Paths are relative to the config file. The keys are those of ``INTERFACES.md``;
-the README lists the keys this module adds (``[record]`` rotation, ``[status]``).
+disable a sensor). Paths are relative to the config file. The keys are those of
+``docs/interfaces.md``; the README lists the keys this module adds (``[record]`` rotation,
+``[status]``).
 
 `gateway check-config` must reject what `gateway run` would: every number is held to the physical
 range of :data:`NUMBERS`, ports and URLs to what the transports can read (:func:`port_problem`:

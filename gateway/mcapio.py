@@ -175,7 +175,7 @@ class DecodedMessage:
     schema : str
         The schema name, e.g. ``gateway.Heading``.
     log_time_ns, publish_time_ns : int
-        UTC ns (see ``INTERFACES.md``); both below 2**63.
+        UTC ns (see ``docs/interfaces.md``); both below 2**63.
     metadata : Mapping
         The channel metadata.
     message : dict

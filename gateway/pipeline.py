@@ -83,7 +83,7 @@ class SensorPipeline:
             "config": json.dumps(cfg.table, sort_keys=True, default=str),
             "device_conventions": json.dumps(dict(driver.conventions), sort_keys=True),
         }
-        #: CAN sensors record {"id", "data"} per CAN frame (INTERFACES.md, "Recordings")
+        #: CAN sensors record {"id", "data"} per CAN frame (docs/interfaces.md, "Recordings")
         self.raw_schema = "gateway.RawCan" if cfg.transport == "can" else "gateway.Raw"
         self._declare(self.raw_topic, self.raw_schema)
         #: publish the ``/raw/<sensor>`` records of :meth:`on_data` (replay, whose input they

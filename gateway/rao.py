@@ -2,7 +2,7 @@
 
 A :class:`RaoTable` holds complex heave, roll and pitch transfer functions at the vessel reference
 point on a grid of wave frequency ``omega_rad_s`` and relative wave direction ``beta_deg``, in the
-gateway's one convention (``INTERFACES.md``):
+gateway's one convention (``docs/interfaces.md``):
 
 * body frame x forward, y starboard, z down; heave positive down (m/m), roll positive starboard down
   and pitch positive bow up (deg/m);
@@ -21,7 +21,7 @@ In that convention the long-wave limits of a freely floating hull are (the hull 
 Readers
 -------
 :func:`read_rao_csv` / :func:`write_rao_csv`
-    The gateway's CSV (``INTERFACES.md``), validated with :class:`gateway.errors.ConfigError`.
+    The gateway's CSV (``docs/interfaces.md``), validated with :class:`gateway.errors.ConfigError`.
 :func:`read_shipx_re1`
     ShipX/VERES ``.re1`` motion transfer functions: time factor exp(-i w t), z up, pitch positive
     bow down, heading 0 = head sea and 90 = waves from port, rotations in rad/m
@@ -80,7 +80,7 @@ DOFS: tuple[str, ...] = ("heave", "roll", "pitch")
 """The degrees of freedom a table holds, in CSV order."""
 
 CSV_HEADER: tuple[str, ...] = ("omega_rad_s", "beta_deg", "dof", "amplitude", "phase_deg")
-"""The CSV columns, in order (``INTERFACES.md``)."""
+"""The CSV columns, in order (``docs/interfaces.md``)."""
 
 _ROTATIONS = frozenset({"roll", "pitch"})
 # Two grid values closer than this (relative to the grid's span) are a duplicate typed twice with a
@@ -106,7 +106,8 @@ ComplexArray = NDArray[np.complex128]
 
 
 def wrap_beta(beta_deg: ArrayLike, start: float = -180.0) -> NDArray[np.float64]:
-    """Wrap directions into ``(start, start + 360]``: (-180, 180] by default (``INTERFACES.md``)."""
+    """Wrap directions into ``(start, start + 360]``: (-180, 180] by default
+    (``docs/interfaces.md``)."""
     b = np.asarray(beta_deg, dtype=np.float64)
     return np.asarray(start + 360.0 - np.mod(start + 360.0 - b, 360.0), dtype=np.float64)
 
@@ -274,7 +275,7 @@ class RaoTable:
         Bilinear in (omega, beta) on the real and imaginary parts, periodic in beta (the segment
         from the last grid direction to the first + 360 closes the circle). Directions are
         wrapped into ``(beta[0], beta[0] + 360]``, i.e. (-180, 180] for the usual grid, as
-        ``INTERFACES.md`` wraps them: if a grid holds both -180 and 180 (one direction) with
+        ``docs/interfaces.md`` wraps them: if a grid holds both -180 and 180 (one direction) with
         different values, the 180 column is the value at 180 and the -180 column only closes
         the interval (-180, -170]. Outside the frequency range:
 
@@ -476,7 +477,7 @@ def _room(file: str, lineno: int, cells: Mapping[tuple[float, float], complex], 
 
 
 def read_rao_csv(path: str | Path) -> RaoTable:
-    """Read an RAO file in the gateway's CSV format (``INTERFACES.md``).
+    """Read an RAO file in the gateway's CSV format (``docs/interfaces.md``).
 
     Parameters
     ----------
@@ -788,7 +789,8 @@ def read_wamit_4(
 
 
 def load_rao(path: str | Path, *, ulen_m: float = 1.0, speed_index: int = 0) -> RaoTable:
-    """Read an RAO file by its format: ``.csv`` (INTERFACES.md), ShipX/VERES ``.re1``, WAMIT ``.4``.
+    """Read an RAO file by its format: ``.csv`` (``docs/interfaces.md``), ShipX/VERES ``.re1``,
+    WAMIT ``.4``.
 
     Parameters
     ----------
@@ -812,4 +814,5 @@ def load_rao(path: str | Path, *, ulen_m: float = 1.0, speed_index: int = 0) -> 
     if suffix == ".4":
         return read_wamit_4(p, ulen_m)
     raise ConfigError(str(p), "vessel.rao",
-                      "unknown RAO format: want .csv (INTERFACES.md), .re1 (ShipX) or .4 (WAMIT)")
+                      "unknown RAO format: want .csv (docs/interfaces.md), .re1 (ShipX) "
+                      "or .4 (WAMIT)")

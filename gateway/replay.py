@@ -363,7 +363,7 @@ def _damage(fs: FileStatus, limit: int = 3) -> list[str]:
     return out
 
 
-#: The gateway's own topic namespaces (INTERFACES.md, "Topics"): the raw input, its health and
+#: The gateway's own topic namespaces (docs/interfaces.md, "Topics"): the raw input, its health and
 #: events, the synchronisation's and the estimators' topics. Replay consumes or derives these.
 GATEWAY_NAMESPACES = frozenset({"raw", "gateway", "nav", "waves"})
 

@@ -1,8 +1,8 @@
 """The JSON Schemas (draft 2020-12) of every message the gateway records, by schema name.
 
-Recordings carry ``json`` messages with ``jsonschema`` schemas (``INTERFACES.md``, "Recordings"),
-so that Foxglove and any JSON tool open them as they are. This module is the one place the schemas
-live:
+Recordings carry ``json`` messages with ``jsonschema`` schemas (``docs/interfaces.md``,
+"Recordings"), so that Foxglove and any JSON tool open them as they are. This module is the one
+place the schemas live:
 
 - ``gateway.Raw`` and ``gateway.RawCan``: a frame's exact bytes, base64 (what replay reads);
 - one schema per payload dataclass of :mod:`drivers.base` (``gateway.Heading``, ``gateway.Motion``,
@@ -285,7 +285,7 @@ _NUM_OR_NULL: dict[str, Any] = {"type": ["number", "null"]}
 
 
 def _derived() -> dict[str, dict[str, Any]]:
-    """The synchronisation's topics (``/nav/...``, see INTERFACES.md)."""
+    """The synchronisation's topics (``/nav/...``, see docs/interfaces.md)."""
     n, b, st = _NUM_OR_NULL, {"type": "boolean"}, {"type": "string"}
     return {
         "gateway.BodyVelocity": _flat(

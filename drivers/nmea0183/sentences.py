@@ -8,7 +8,7 @@ their address (``"PASHR"``), and a row with ``subtypes`` dispatches on the first
 Each row's decode function takes the sentence's fields (``fields[0]`` is the address, ``fields[i]``
 is NMEA field *i*, padded with ``""`` to ``Row.n_fields`` so that an older, shorter layout is read
 as empty trailing fields) and returns payloads already in the gateway convention of
-``INTERFACES.md``; ``Row.convention`` says what the device sent, for the channel metadata.
+``docs/interfaces.md``; ``Row.convention`` says what the device sent, for the channel metadata.
 
 A few sentences only mean something together with an earlier one of the same stream: the Seatex
 ``$PSXN,20`` qualities belong to the attitude sentences that follow it. A driver keeps that in a

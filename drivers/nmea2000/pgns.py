@@ -13,7 +13,7 @@ Reserved codes: an unsigned field of n bits uses its top value ``2**n - 1`` for 
 ``2**(n-1)`` (0x7FFF, 0x7FFE, 0x7FFD for int16). All three read as "not sent" (None): a device
 that says its value is out of range has no value to give.
 
-Signs (the gateway's convention is INTERFACES.md's; see each row's ``convention``):
+Signs (the gateway's convention is docs/interfaces.md's; see each row's ``convention``):
 
 - 127257 Attitude: pitch positive bow up, roll positive starboard down ("positive when tilted
   right", ttlappalainen; canboat gives no sign). The gateway convention as is. Yaw is read as a

@@ -1,7 +1,7 @@
 """Wave estimators: sea state from what the vessel measures.
 
 Each estimator is a plain synchronous object, ``update(...) -> list of estimates`` and ``reset()``,
-that knows nothing of asyncio, the bus or MCAP (``ARCHITECTURE.md``): the daemon feeds it
+that knows nothing of asyncio, the bus or MCAP (``docs/architecture.md``): the daemon feeds it
 synchronised samples, runs heavy updates in an executor and publishes what it returns.
 
 :mod:`gateway.estimators.motion_rao`

@@ -7,7 +7,7 @@ the vertical velocity of the reference point (VI-GPS ``vd`` lever-arm corrected,
 heave rate; positive down). Any time base: everything is resampled to a uniform grid at ``f_s``
 (linear interpolation, gaps longer than ``max_gap_s`` end the record: never zero-filled).
 Output: :class:`GpsWaveEstimate` every ``publish_period_s`` with the fields of
-``/waves/gps_velocity`` (``INTERFACES.md``).
+``/waves/gps_velocity`` (``docs/interfaces.md``).
 
 The algorithm (Fig. 4 of [1]_; equation numbers in comments are the paper's)
 ---------------------------------------------------------------------------

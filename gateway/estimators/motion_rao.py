@@ -3,7 +3,7 @@
 Input: heave (m, down), roll (deg, starboard down), pitch (deg, bow up) at the RAO reference point,
 already synchronised and lever-arm corrected, and the heading (deg); any time base (it is
 resampled to a uniform grid at ``F_s``). Output: :class:`WaveEstimate` every ``publish_period_s``
-with the fields of ``/waves/motion_rao`` (``INTERFACES.md``).
+with the fields of ``/waves/motion_rao`` (``docs/interfaces.md``).
 
 Two methods, selected by :attr:`MotionRaoParams.method`:
 

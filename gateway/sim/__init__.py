@@ -16,9 +16,11 @@ Devices and wire:
 
 :mod:`gateway.sim.ports`
     Virtual serial ports (pty pairs behind stable symlinks).
-:mod:`gateway.sim.talker`
-    The built-in NMEA talker of the embedded default.
+:mod:`gateway.sim.simulation`
+    What the live runner and the offline writer share (the simulation, its chunks).
+:mod:`gateway.sim.transits`
+    Simulated transits with known truth for the synchronisation's tests and benchmark.
 
-Conventions are those of ``INTERFACES.md`` throughout. Device behaviour (noise, latency, wire
+Conventions are those of ``docs/interfaces.md`` throughout. Device behaviour (noise, latency, wire
 formats, the gyrocompass delay) belongs to the device layer that consumes the physics' arrays.
 """

@@ -1,6 +1,6 @@
 """Wire encoders of every device format: a value in the gateway convention -> exact bytes.
 
-Every function here is pure: numbers in the gateway's one convention (``INTERFACES.md``: heave
+Every function here is pure: numbers in the gateway's one convention (``docs/interfaces.md``: heave
 positive down, roll positive starboard down, pitch positive bow up, headings clockwise from true
 north, rate of turn positive to starboard in deg/s, speeds in m/s, times in UTC nanoseconds) in,
 the bytes a real device of that kind would put on the wire out, in *the device's own convention

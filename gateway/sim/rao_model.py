@@ -45,7 +45,7 @@ Long-wave limits (checked in the tests): heave -> -1 (z down: the ship rises wit
 pitch -> -i k cos(beta) (+i k in head seas: the bow rises on the wave's front), roll -> +i k
 sin(beta) (+i k for waves from port). Phases are for exp(+i w t) with the elevation at the
 reference point, taken at midships on the centreline (a homogeneous box has its centre of gravity
-there), as ``INTERFACES.md`` requires.
+there), as ``docs/interfaces.md`` requires.
 
 Particulars (``ResearchVessel``): Lpp 28.9 m, B 9.6 m, T 2.7 m, C_B 0.6 (R/V Gunnerus-size main
 dimensions, as the simulator issue gives them); GM_T 2.0 m; roll period 8.5 s; roll damping ratio
@@ -174,7 +174,7 @@ def closed_form_raos(
     omega_rad_s : array_like
         Wave frequencies, rad/s (> 0).
     beta_deg : array_like
-        Relative wave directions (``INTERFACES.md``: 180 head, 90 from port); broadcast against
+        Relative wave directions (``docs/interfaces.md``: 180 head, 90 from port); broadcast against
         ``omega_rad_s``.
 
     Returns

@@ -2,7 +2,7 @@
 
 Like :mod:`gateway.config`, every problem is a :class:`~gateway.errors.ConfigError` naming the
 file, the dotted key and the reason, unknown keys are errors (with a "did you mean"), and paths
-are relative to the scenario file. Everything is in the gateway convention (``INTERFACES.md``);
+are relative to the scenario file. Everything is in the gateway convention (``docs/interfaces.md``);
 the encoders convert to each device's wire convention.
 
 A scenario::

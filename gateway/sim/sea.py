@@ -11,7 +11,7 @@ per system,
     \\qquad k_i = \\omega_i^2 / g,
 
 (deep water; ``Theta`` the propagation direction clockwise from north, so the complex amplitude at
-the origin is ``a_i exp(i phi_i)`` in the exp(+i w t) convention of ``INTERFACES.md``).
+the origin is ``a_i exp(i phi_i)`` in the exp(+i w t) convention of ``docs/interfaces.md``).
 
 Frequencies. The band [0.5, 4] w_p of each system is cut into ``n_components`` bins of equal width
 and each component's frequency is drawn uniformly inside its own bin; its amplitude carries the

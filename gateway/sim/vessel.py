@@ -1,6 +1,6 @@
 """A vessel moving and turning in a random sea: track, first-order motions, sensors at lever arms.
 
-Conventions (``INTERFACES.md``): earth frame north-east-down (NED), body frame x forward,
+Conventions (``docs/interfaces.md``): earth frame north-east-down (NED), body frame x forward,
 y starboard, z down; heave positive down, roll positive starboard down, pitch positive bow up,
 heading and rate of turn clockwise (to starboard); ``beta = Theta - heading`` with ``Theta`` the
 waves' propagation direction, 180 head sea, 0 following, (0, 180) waves from port.

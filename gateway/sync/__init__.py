@@ -7,7 +7,6 @@ GPS-compass delay, the error budget.
 - :mod:`gateway.sync.budget` eqs. 4-5 per sample;
 - :mod:`gateway.sync.delay` the online GPS-compass delay estimator;
 - :mod:`gateway.sync.synchroniser` the streaming :class:`Synchroniser` and batch functions;
-- :mod:`gateway.sync.simulate` simulated transits with known truth (tests, benchmark).
 
 The GPS-host time offset tracker lives in :mod:`gateway.clock`
 (:class:`~gateway.clock.GpsTimeOffset`), the only module that relates clocks.

@@ -1,9 +1,9 @@
 """Velocity and heave at the reference point from sensors at lever arms (seed 2, eq. 3 and its
 rigid-body generalisation).
 
-Conventions (``INTERFACES.md``): body frame x forward, y starboard, z down, lever arms in metres in
-that frame; heading and rate of turn clockwise; roll starboard down, pitch bow up; z-y-x Euler
-angles, body to NED ``R = Rz(psi) Ry(theta) Rx(phi)``.
+Conventions (``docs/interfaces.md``): body frame x forward, y starboard, z down, lever arms in
+metres in that frame; heading and rate of turn clockwise; roll starboard down, pitch bow up; z-y-x
+Euler angles, body to NED ``R = Rz(psi) Ry(theta) Rx(phi)``.
 
 What ``u`` and ``v`` are
 ------------------------

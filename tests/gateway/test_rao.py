@@ -248,7 +248,7 @@ def test_interp_exact_at_nodes_and_linear_between() -> None:
     t = _table(FULL)
     for dof in DOFS:
         got = t.interp(dof, t.omega_rad_s[:, None], t.beta_deg[None, :])
-        # every node but -180, which wraps to 180 (INTERFACES.md: beta in (-180, 180])
+        # every node but -180, which wraps to 180 (docs/interfaces.md: beta in (-180, 180])
         np.testing.assert_allclose(got[:, 1:], t.table(dof)[:, 1:], rtol=1e-14, atol=1e-15)
         np.testing.assert_allclose(got[:, 0], t.table(dof)[:, -1], rtol=1e-14, atol=1e-15)
         # just above -180 the -180 column closes the interval

@@ -1,6 +1,6 @@
 """Tests of the GPS-velocity estimator (seed 2, section 3): each equation against hand-computed
 values, the splitter, the water-speed model, the online machinery, an end-to-end transit and
-the message format of ``/waves/gps_velocity`` (``INTERFACES.md``)."""
+the message format of ``/waves/gps_velocity`` (``docs/interfaces.md``)."""
 
 from __future__ import annotations
 
@@ -500,7 +500,7 @@ def test_to_message_matches_interfaces() -> None:
     e = estimate_gps_velocity((t * 1e9).astype(np.int64), u, v, h, params=p)
     msg = e.to_message()
     json.dumps(msg, allow_nan=False)
-    # INTERFACES.md: /waves/gps_velocity (current_speed_m_s, current_dir_to_deg, hs_m,
+    # docs/interfaces.md: /waves/gps_velocity (current_speed_m_s, current_dir_to_deg, hs_m,
     # components[] of {period_s, amplitude_m, height_m, rel_dir_deg, dir_from_deg,
     # sigma_amplitude_m})
     assert {"current_speed_m_s", "current_dir_to_deg", "hs_m", "components"} <= set(msg)

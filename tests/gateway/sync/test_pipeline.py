@@ -2,7 +2,7 @@
 encoders, line timing, latencies, the gyro's delay), replayed through the real drivers, stamping
 and processing chain, and scored against the recording's truth topics.
 
-This is what the sampled transits of :mod:`gateway.sync.simulate` cannot check: which sentence of
+This is what the sampled transits of :mod:`gateway.sim.transits` cannot check: which sentence of
 an epoch the latency refers to, the stamps of the epoch's later sentences (VTG after RMC), the
 gyro's delay sign, the truth's definition of the delay.
 """
