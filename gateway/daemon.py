@@ -35,6 +35,7 @@ from gateway.health import HealthMonitor
 from gateway.notify import Notifier
 from gateway.outputs import OUTPUTS
 from gateway.pipeline import SensorPipeline
+from gateway.processor import HeavyJob, Processor
 from gateway.recorder import Recorder
 from gateway.retention import enforce
 from gateway.samples import Record, Sample
@@ -65,9 +66,6 @@ log = logging.getLogger("gateway")
 
 #: This boot's id: monotonic stamps compare only within one boot.
 BOOT_ID = _boot_id()
-
-#: An estimator update, run on the processing worker thread.
-_Job = Callable[[], list[Record]]
 
 
 def _mavlink_transport(cfg: GatewayConfig, s: SensorConfig, sink: SensorPipeline
@@ -181,11 +179,10 @@ class Gateway:
                                    "available in this version")
         from gateway.processing import processors_for
 
-        self.processors = list(processors_for(cfg))
+        self.processors: list[Processor] = list(processors_for(cfg))
         for proc in self.processors:
-            if hasattr(proc, "defer_heavy"):
-                # estimator updates go to the worker thread (see _processing_loop)
-                proc.defer_heavy = True
+            # estimator updates go to the worker thread (see _processing_loop)
+            proc.defer_heavy = True
         self._proc_queue: AsyncQueue[Sample] | None = None
         if self.processors:
             # Bounded: if the processors fall behind, samples are dropped (counted in the bus
@@ -312,16 +309,15 @@ class Gateway:
             if self.status_count % every == 0:
                 self.log_status(msg)
 
-    def _process(self, batch: list[Sample]) -> tuple[list[Record], list[_Job]]:
+    def _process(self, batch: list[Sample]) -> tuple[list[Record], list[HeavyJob]]:
         """The processors' light part (synchronisation), on the event loop: its records, and the
         estimator updates that came due, for the worker thread."""
         out: list[Record] = []
-        jobs: list[_Job] = []
+        jobs: list[HeavyJob] = []
         for p in self.processors:
             try:
                 out += p.process(batch)
-                take = getattr(p, "take_heavy", None)
-                job = take() if take is not None else None
+                job = p.take_heavy()
                 if job is not None:
                     jobs.append(job)
             except Exception:  # a processor bug must not take the daemon (or the recording) down
@@ -330,7 +326,7 @@ class Gateway:
         return out, jobs
 
     @staticmethod
-    def _run_heavy(jobs: list[_Job]) -> list[Record]:
+    def _run_heavy(jobs: list[HeavyJob]) -> list[Record]:
         out: list[Record] = []
         for job in jobs:
             try:
@@ -383,13 +379,9 @@ class Gateway:
     def _finish_processors(self) -> list[Record]:
         out: list[Record] = []
         for p in self.processors:
-            fin = getattr(p, "finish", None)
-            if fin is None:
-                continue
-            if hasattr(p, "defer_heavy"):
-                p.defer_heavy = False  # we are on the worker thread: updates run here, as in replay
+            p.defer_heavy = False  # we are on the worker thread: updates run here, as in replay
             try:
-                out += fin()
+                out += p.finish()
             except Exception:
                 log.exception("processor %s failed at stop; what it held is lost",
                               type(p).__name__)

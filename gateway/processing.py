@@ -1,10 +1,10 @@
 """The processors that turn samples into derived records: synchronisation, then the estimators.
 
-:func:`processors_for` builds the chain for a config. The daemon runs the synchronisation on
-the event loop every 0.1 s and the estimators' updates, when one is due, on a worker thread
-(:attr:`SyncProcessor.defer_heavy`); replay runs it all inline. Both feed it the same samples in
-the same order, so their output agrees. Data flows one way: samples -> synchronisation ->
-estimators -> records on the bus.
+:func:`processors_for` builds the chain for a config, of :class:`~gateway.processor.Processor`
+subclasses. The daemon runs the synchronisation on the event loop every 0.1 s and the
+estimators' updates, when one is due, on a worker thread (:attr:`SyncProcessor.defer_heavy`);
+replay runs it all inline. Both feed it the same samples in the same order, so their output
+agrees. Data flows one way: samples -> synchronisation -> estimators -> records on the bus.
 
 Times of derived records: ``publish_time`` is the measurement time the value refers to
 (``t_valid_ns``); ``log_time`` is the same instant (derived values were never received, and a
@@ -16,13 +16,13 @@ from __future__ import annotations
 import bisect
 import logging
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
 from gateway.config import GatewayConfig
-from gateway.replay import Processor
+from gateway.processor import HeavyJob, Processor
 from gateway.samples import Heading, Record, Sample, WaterSpeed
 from gateway.sync.synchroniser import BodyVelocity, MotionRef, Synchroniser, SyncOutput
 
@@ -108,7 +108,7 @@ class _HeldFeed:
         return out
 
 
-class SyncProcessor:
+class SyncProcessor(Processor):
     """Synchronisation, then the estimators: samples -> ``/nav/...`` and ``/waves/...``.
 
     The motion-RAO estimator (Brodtkorb et al. 2018) runs when the config names a motion sensor
@@ -146,10 +146,8 @@ class SyncProcessor:
                 water_speed="log" if cfg.sync.water_speed else "auto"))
             self._gps_feed = _HeldFeed(self.gps_velocity.publish_period_ns)
         self._uv: tuple[float, float, int] | None = None
-        #: True: an estimator update that is due is not run inside :meth:`process` but left for
-        #: :meth:`take_heavy` (the live daemon runs synchronisation on the event loop and only
-        #: the estimators' updates on its worker thread). Replay leaves it False.
-        self.defer_heavy = False
+        # defer_heavy (Processor): the estimators' updates are the heavy part; the live daemon
+        # runs synchronisation on the event loop and only those updates on its worker thread.
         self._motion_due = False
         self._gps_due = False
 
@@ -230,7 +228,7 @@ class SyncProcessor:
                     recs += self._feed_gps()
         return recs
 
-    def take_heavy(self) -> Callable[[], list[Record]] | None:
+    def take_heavy(self) -> HeavyJob | None:
         """The estimator updates that came due in :meth:`process` calls since the last call
         (with :attr:`defer_heavy`), as one job for a worker thread; None when there are none.
 

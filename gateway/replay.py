@@ -41,7 +41,7 @@ import time
 from collections.abc import Callable, Container, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO, Any, Protocol
+from typing import IO, Any
 
 from drivers import DRIVERS
 from gateway import __version__
@@ -58,17 +58,9 @@ from gateway.mcapio import (
 )
 from gateway.outpath import check_output
 from gateway.pipeline import SensorPipeline
+from gateway.processor import Processor
 from gateway.samples import Record, Sample
 from gateway.schemas import DRAFT, SCHEMAS
-
-
-class Processor(Protocol):
-    """What consumes samples and produces derived records (synchronisation, estimators).
-
-    Driven only by the samples' own times, never by a wall clock, so that live and replay agree.
-    """
-
-    def process(self, samples: Sequence[Sample]) -> list[Record]: ...
 
 
 class DeterministicWriter:
@@ -252,16 +244,14 @@ class Replayer:
         self._damaged: list[tuple[FileStatus, list[str]]] = []
 
     def finish(self) -> None:
-        """End of input: processors with a ``finish()`` emit what they still hold; then an event
+        """End of input: the processors emit what they still hold (``finish()``); then an event
         per damaged file, at the last raw time replayed (the reader reports a file once it has
         read it, before its last messages are out of the reordering)."""
         for p in self.processors:
-            fin = getattr(p, "finish", None)
-            if fin is not None:
-                recs = fin()
-                if recs:
-                    self.stats.records_out += len(recs)
-                    self._sink(recs)
+            recs = p.finish()
+            if recs:
+                self.stats.records_out += len(recs)
+                self._sink(recs)
         for fs, lost in self._damaged:
             t = self.stats.last_ns
             if t is None:
@@ -318,9 +308,7 @@ class Replayer:
         self._last[name] = t
         st.frames[name] = st.frames.get(name, 0) + 1
         if can_id is not None:
-            on_can = getattr(p, "on_can", None)
-            if on_can is not None:
-                on_can(can_id, data, t)
+            p.on_can(can_id, data, t)
             return
         p.on_data(data, t)
 

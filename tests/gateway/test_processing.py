@@ -12,6 +12,7 @@ import pytest
 from gateway.config import parse_config
 from gateway.mcapio import iter_messages, read_file_metadata
 from gateway.processing import SyncProcessor, _HeldFeed
+from gateway.processor import Processor
 from gateway.replay import Replayer
 from gateway.samples import Record, Sample
 from gateway.sim.offline import write_recording
@@ -19,7 +20,7 @@ from gateway.sim.runner import gateway_config_text
 from gateway.sim.scenario import DEFAULT_RUN_DIR, demo_scenario
 
 
-class Collect:
+class Collect(Processor):
     def __init__(self) -> None:
         self.samples: list[Sample] = []
 
