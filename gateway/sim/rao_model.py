@@ -4,6 +4,8 @@ Regenerate the committed table with::
 
     python -m gateway.sim.rao_model -o config/rao/research_vessel_30m.csv
 
+(``gateway/sim/data/research_vessel_30m.csv``, the package data the simulator reads, links to it.)
+
 Model
 -----
 Heave and pitch follow Jensen, Mansour & Olsen (2004) [1]_: the hull is a homogeneously loaded box

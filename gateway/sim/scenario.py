@@ -98,11 +98,14 @@ is read by a gateway running in the same process (``gateway demo``, the tests, a
 
 from __future__ import annotations
 
+import atexit
+import contextlib
 import math
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -139,19 +142,52 @@ __all__ = [
     "SeaSpec",
     "TruthSpec",
     "VesselSpec",
+    "data_file",
     "demo_scenario",
     "load_scenario",
     "parse_scenario",
 ]
 
-_ROOT = Path(__file__).resolve().parents[2]
-#: The example vessel's RAO table, used when a scenario names none (when the package runs from a
-#: checkout; otherwise the same closed-form model is computed, see ``VesselSpec.rao``).
-DEFAULT_RAO = _ROOT / "config" / "rao" / "research_vessel_30m.csv"
+#: Data files extracted from a package that is not on the file system, removed at exit.
+_EXTRACTED = contextlib.ExitStack()
+atexit.register(_EXTRACTED.close)
+
+
+def data_file(name: str) -> Path:
+    """A data file shipped with the simulator, as a path on the file system.
+
+    The files live in ``gateway/sim/data/`` and are package data (``importlib.resources``), so an
+    installed wheel finds them as a checkout does. In the repository they are symbolic links to
+    the user-facing copies in ``config/`` (which ``config/demo.toml`` and the README point at): one
+    copy of each file, and the paths a checkout writes into recordings (the resolved RAO path of
+    :func:`gateway.sim.runner.gateway_config_text`) stay what they were. Building a wheel or an
+    sdist copies the links' targets.
+
+    Parameters
+    ----------
+    name : str
+        The file's name in ``gateway/sim/data/``, e.g. ``"demo.toml"``.
+
+    Returns
+    -------
+    Path
+        The file (extracted for the life of the process if the package is not on the file
+        system, e.g. zipped).
+    """
+    res = resources.files("gateway.sim") / "data" / name
+    if isinstance(res, Path):
+        return res
+    # no pip install gives a zipped package, but importlib.resources allows one: extract the file
+    return _EXTRACTED.enter_context(resources.as_file(res))
+
+
+#: The example vessel's RAO table, used when a scenario names none (package data; the same
+#: bytes as ``config/rao/research_vessel_30m.csv``).
+DEFAULT_RAO = data_file("research_vessel_30m.csv")
 #: Where ``gateway simulate`` puts its links unless ``--dir`` says otherwise.
 DEFAULT_RUN_DIR = Path("/tmp/gateway-sim")
-#: The demo scenario's file in a checkout (its text is also embedded: :data:`DEMO_SCENARIO`).
-DEMO_SCENARIO_PATH = _ROOT / "config" / "sim" / "demo.toml"
+#: The demo scenario's file (package data; the same bytes as ``config/sim/demo.toml``).
+DEMO_SCENARIO_PATH = data_file("demo.toml")
 
 #: Baud rates a device may use.
 BAUDRATES = frozenset({1200, 2400, 4800, 9600, 19200, 38400, 57600, 115200, 230400, 460800,
@@ -720,99 +756,11 @@ def load_scenario(path: str | Path) -> Scenario:
     return parse_scenario(text, str(p))
 
 
-#: The embedded demo scenario (``config/sim/demo.toml`` holds the same text).
-DEMO_SCENARIO = """\
-# The demo scenario of `gateway simulate` (and `gateway demo`): the ~30 m example research vessel
-# in a swell and a wind sea, first on DP, then at 5 m/s turning now and then, in a 0.5 m/s
-# current; a gyrocompass, a VI-GPS on the mast and an MRU off the reference point. Everything in
-# the gateway convention (INTERFACES.md); the keys are described in gateway/sim/scenario.py.
-name = "demo"
-seed = 20260101
-duration = 2700                   # the offline fast path's default length (s)
-start_utc = "2026-01-01T00:00:00Z"  # the offline epoch; a live run starts now
-wave_components = 200
-
-[[sea]]                           # swell from the north-east
-kind = "jonswap"
-hs = 1.5
-tp = 11.0
-gamma = 5.0
-dir_to_deg = 200.0
-spreading_s = 15.0
-
-[[sea]]                           # wind sea from the east-south-east
-kind = "jonswap"
-hs = 1.2
-tp = 6.0
-gamma = 3.3
-dir_to_deg = 290.0
-spreading_s = 4.0
-
-[vessel]                          # rao: the example vessel (config/rao/research_vessel_30m.csv)
-# DP (station keeping) for the first 1300 s, two headings of 650 s each: what the motion-RAO
-# estimator is for; then under way at 5 m/s with turns: what the GPS-compass delay and the
-# GPS-velocity estimator need. [[t, speed]] knots, linear in between.
-speed_m_s = [[0, 0.0], [1300, 0.0], [1400, 5.0]]
-current_speed_m_s = 0.5
-current_dir_to_deg = 45.0
-rate_of_turn_deg_s = 1.0
-turn_accel_deg_s2 = 0.2
-lat_deg = 63.44
-lon_deg = 10.40
-
-[[vessel.heading]]
-t = 0
-heading_deg = 30.0
-
-[[vessel.heading]]
-t = 650
-heading_deg = 330.0
-
-[[vessel.heading]]
-t = 1700
-heading_deg = 60.0
-
-[[vessel.heading]]
-t = 2100
-heading_deg = 200.0
-
-[[vessel.heading]]
-t = 2500
-heading_deg = 330.0
-
-[[devices]]                       # gyrocompass: its data lag the GPS by 0.3 s
-name = "gyro"
-formats = ["HDT", "ROT"]
-rate_hz = 10
-baudrate = 38400
-latency_s = 0.02
-delay_s = 0.3
-noise = { heading_deg = 0.02, rot_deg_s = 0.01 }
-
-[[devices]]                       # VI-GPS antenna on the mast: aft, starboard, 12 m up
-name = "gps"
-formats = ["RMC", "VTG", "GGA", "ZDA"]
-rate_hz = 5
-format_rate_hz = { ZDA = 1 }
-baudrate = 115200
-lever_arm = [-4.5, 1.2, -12.0]
-latency_s = 0.05
-noise = { velocity_m_s = 0.01, vd_m_s = 0.02, position_m = 0.02, alt_m = 0.03 }
-
-[[devices]]                       # MRU forward of the reference point, on the tank top
-name = "mru"
-formats = ["PASHR"]
-rate_hz = 10
-baudrate = 115200
-lever_arm = [3.0, 0.5, 1.5]
-latency_s = 0.005
-noise = { heave_m = 0.01, roll_deg = 0.01, pitch_deg = 0.01, heading_deg = 0.05 }
-
-[truth]
-rate_hz = 10
-"""
+#: The demo scenario's text, read from :data:`DEMO_SCENARIO_PATH` (simulated recordings store
+#: it as ``scenario_toml``).
+DEMO_SCENARIO = DEMO_SCENARIO_PATH.read_text(encoding="utf-8")
 
 
 def demo_scenario() -> Scenario:
-    """The embedded demo scenario (paths relative to ``config/sim`` of a checkout)."""
+    """The demo scenario (:data:`DEMO_SCENARIO`; relative paths from ``gateway/sim/data/``)."""
     return parse_scenario(DEMO_SCENARIO, "<demo scenario>", base=DEMO_SCENARIO_PATH.parent)

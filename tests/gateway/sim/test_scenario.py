@@ -1,4 +1,4 @@
-"""Scenario files: the demo parses (file and embedded copy agree), every mistake is a ConfigError
+"""Scenario files: the demo parses (its file and its text agree), every mistake is a ConfigError
 naming the key and the reason, and the example gateway config matches the demo's devices."""
 
 from __future__ import annotations
@@ -41,7 +41,7 @@ def err(text: str, tmp: Path | None = None) -> ConfigError:
     return e.value
 
 
-def test_demo_scenario_file_is_the_embedded_one() -> None:
+def test_demo_scenario_file_is_the_demo_text() -> None:
     assert DEMO_SCENARIO_PATH.read_text(encoding="utf-8") == DEMO_SCENARIO
     a, b = demo_scenario(), load_scenario(DEMO_SCENARIO_PATH)
     assert (a.seed, a.sea, a.vessel, a.devices, a.faults, a.truth) == (
