@@ -1445,8 +1445,18 @@ def encode_message(message: Mapping[str, object]) -> bytes:
     """
     try:
         return _dumps(message, default=_json_default, option=_ORJSON_OPTIONS)
-    except TypeError:
+    except TypeError as e:
+        _reraise_interrupt(e)
         return _encode_stdlib(message)
+
+
+def _reraise_interrupt(e: TypeError) -> None:
+    """orjson turns anything raised in ``default`` into a TypeError, a Ctrl-C (KeyboardInterrupt)
+    or a SIGTERM handler's SystemExit included: raise those again, or they would be taken for an
+    unencodable value (and the stop lost, the record counted bad or encoded another way)."""
+    cause = e.__cause__
+    if isinstance(cause, BaseException) and not isinstance(cause, Exception):
+        raise cause
 
 
 _OP_HEADER: Final = 0x01
@@ -1696,7 +1706,8 @@ class McapWriter:
                     else:
                         try:
                             data = dumps(m, default=_json_default, option=_ORJSON_OPTIONS)
-                        except TypeError:
+                        except TypeError as e:
+                            _reraise_interrupt(e)
                             data = _encode_stdlib(m)
                     t = r.log_time_ns
                     seq = (ch.seq + 1) & 0xFFFFFFFF

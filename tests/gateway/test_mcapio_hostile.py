@@ -409,3 +409,37 @@ def test_on_truncated_reports_a_complete_but_damaged_file(pristine: Path, tmp_pa
     sound = iter_messages(pristine)
     list(sound)
     assert seen == [] and sound.files[0].summary() == "sound"
+
+
+class _Interrupting:
+    """A value whose encoding is interrupted, as Ctrl-C (or a SIGTERM handler) lands while
+    orjson calls back into Python for it."""
+
+    def __init__(self, exc: BaseException) -> None:
+        self.exc: BaseException | None = exc
+
+    def tolist(self) -> object:
+        exc, self.exc = self.exc, None
+        if exc is not None:  # a signal lands once: encoded again, the value is fine
+            raise exc
+        return 1
+
+
+@pytest.mark.parametrize("exc", [KeyboardInterrupt(), SystemExit(143)])
+def test_an_interrupt_while_encoding_is_not_taken_for_a_bad_value(exc: BaseException,
+                                                                   tmp_path: Path) -> None:
+    # orjson turns whatever `default` raises into a TypeError, and the TypeError means "encode
+    # it another way" or "count a bad record": a Ctrl-C during `gateway import` was lost so.
+    from gateway.mcapio import McapWriter, encode_message
+    from gateway.samples import Record
+
+    with pytest.raises(type(exc)):
+        encode_message({"v": _Interrupting(exc)})
+    assert encode_message({"v": _Interrupting(None)}) == b'{"v":1}'  # type: ignore[arg-type]
+    with (tmp_path / "x.mcap").open("wb") as f:
+        w = McapWriter(f)
+        w.start(library="test")
+        w.register_channel("/t", "json", 0)
+        with pytest.raises(type(exc)):
+            w.add_records([Record("/t", "gateway.Event", 1, 1, {"v": _Interrupting(exc)})])
+        assert w.messages == 0
