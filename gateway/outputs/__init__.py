@@ -4,7 +4,8 @@ An output is a subscriber of the record bus: it gets every record batch the pipe
 synchronisation and the estimators publish, keeps the topics it carries, and sends them on without
 ever blocking the event loop (each client has a bounded queue; what does not fit is dropped and
 counted, per client, in ``/gateway/status``), nor the stop (``close()`` is bounded in time whatever
-the peers do). One row of :data:`OUTPUTS` adds a kind.
+the peers do). One row of :data:`OUTPUTS` adds a kind; each says how many clients it accepts
+(``max_clients``, 0 for one that only sends), so the daemon sizes its open-file limit.
 
 - ``udp_nmea``: NMEA 0183-style sentences in UDP datagrams, unicast, broadcast or multicast, with
   the IEC 61162-450 ``UdPbC`` header and tag block when ``iec61162_450 = true``.

@@ -98,6 +98,9 @@ class UdpNmeaOutput:
         Local address to send multicast from.
     """
 
+    #: Connections it accepts: none (it only sends), so it needs no descriptors for clients.
+    max_clients = 0
+
     def __init__(self, address: str, port: int, *, iec61162_450: bool = False,
                  source: str = "GW0001", ttl: int = 1, interface: str | None = None) -> None:
         self.address = address
