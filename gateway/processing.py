@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import logging
 import math
+from collections import deque
 from collections.abc import Sequence
 from dataclasses import replace
 from typing import Any
@@ -23,7 +24,7 @@ import numpy as np
 
 from gateway.config import GatewayConfig
 from gateway.estimators.gps_velocity.params import GpsVelocityParams
-from gateway.estimators.motion_rao.feed import HeadingTrack, StationKeepingGate
+from gateway.estimators.motion_rao.feed import HeadingTrack, StationKeepingGate, StepTrack
 from gateway.processor import HeavyJob, Processor
 from gateway.samples import Heading, Record, Sample, WaterSpeed
 from gateway.sync import DelayParams, SensorSigmas, SyncParams, SyncSensors
@@ -34,8 +35,13 @@ log = logging.getLogger(__name__)
 #: ``gps_velocity.water_speed`` when the config leaves it out
 _DEFAULT_WATER_SPEED = GpsVelocityParams().water_speed
 
-#: A speed-log reading older than this is not the speed through the water of a motion sample
+#: A speed-log reading older than this is not the speed through the water of a motion sample;
+#: a motion sample waits at most this long (in motion-sample time) for the heading, the log and
+#: the velocity to reach its time
 _LOG_MAX_AGE_NS = 10_000_000_000
+
+#: Motion samples waiting for the other streams at most (then the oldest goes on without them)
+_MAX_PENDING = 8192
 
 
 def _record(o: SyncOutput) -> Record:
@@ -83,12 +89,15 @@ class SyncProcessor(Processor):
     (:class:`~gateway.estimators.motion_rao.HeadingTrack`), while the vessel keeps station
     (:class:`~gateway.estimators.motion_rao.StationKeepingGate`); with ``motion_rao.underway``
     at every speed, with the speed through the water of each sample: the speed log's
-    (``sync.water_speed``, its newest reading if at most 10 s old), else the GPS-velocity
-    estimator's latest ``speed_through_water_m_s``, else the gate's mean speed over ground
-    (source ``ground``), and the vessel's tables at every speed (``vessel.rao_speeds``). The
-    GPS-velocity estimator's speed reaches the motion samples after its update ran: live, on
-    the worker thread, that can be a publish period later than in replay. The GPS-velocity
-    estimator
+    (``sync.water_speed``, its reading in force at the sample's time if at most 10 s old), else
+    the GPS-velocity estimator's latest ``speed_through_water_m_s``, else the gate's mean speed
+    over ground at the sample's time (source ``ground``), and the vessel's tables at every speed
+    (``vessel.rao_speeds``). Under way a motion sample waits until the heading, the log and the
+    velocity streams have reached its time (at most 10 s of motion samples), so that its heading
+    and speed do not depend on how the streams' frames happened to interleave, live or in
+    replay. The GPS-velocity estimator's speed reaches the motion samples after its update ran:
+    live, on the worker thread, that can be a publish period later than in replay. The
+    GPS-velocity estimator
     (``cfg.gps_velocity``) runs when the config names a velocity and a heading sensor; it is fed
     the body velocities and the speed log's samples.
     """
@@ -112,7 +121,11 @@ class SyncProcessor(Processor):
             self._motion_feed = _HeldFeed(self.motion_rao.publish_period_ns)
         self._motion_gate = StationKeepingGate()
         self._underway = cfg.motion_rao.underway
-        self._log_stw: tuple[int, float] | None = None  # the newest speed-log reading
+        # under way: motion samples waiting for the other streams, and those streams' readings
+        self._pending: deque[tuple[int, float, float, float]] = deque()
+        self._newest_motion_ns: int | None = None
+        self._log_track = StepTrack(_LOG_MAX_AGE_NS)
+        self._ground_track = StepTrack(_LOG_MAX_AGE_NS)
         self._gps_stw_m_s = math.nan  # the GPS-velocity estimator's latest speed through water
         self.gps_velocity = None
         if cfg.sync.velocity and cfg.sync.heading:
@@ -145,21 +158,24 @@ class SyncProcessor(Processor):
                 self.headings.add(s.t_valid_ns, p.heading_deg)
             elif ws is not None and s.sensor == ws and isinstance(p, WaterSpeed):
                 self._logs.append(s)
-                if p.stw_m_s is not None and p.valid and math.isfinite(p.stw_m_s):
-                    self._log_stw = (s.t_valid_ns, float(p.stw_m_s))
+                stw = p.stw_m_s
+                ok = stw is not None and p.valid and math.isfinite(stw)
+                self._log_track.add(s.t_valid_ns, float(stw) if stw is not None and ok
+                                    else math.nan)
             outs = update((s,))
-            if outs or self._logs:
+            if outs or self._logs or self._pending:
                 recs += self._derive(outs)
         return recs
 
     def finish(self) -> list[Record]:
         recs = self._derive(self.sync.flush())
+        self._release(force=True)
         recs += self._feed_motion()
         recs += self._feed_gps()
         return recs
 
     def _derive(self, outs: list[SyncOutput]) -> list[Record]:
-        if not outs and not self._logs:
+        if not outs and not self._logs and not self._pending:
             return []  # nothing to record or to feed the estimators (most frames)
         recs = [_record(o) for o in outs]
         if self.motion_rao is not None:
@@ -167,23 +183,30 @@ class SyncProcessor(Processor):
             for o in outs:
                 if isinstance(o, BodyVelocity):
                     self._motion_gate.update(o.t_valid_ns, o.u_m_s, o.v_m_s)
+                    if self._underway:
+                        sog = self._motion_gate.speed_m_s
+                        self._ground_track.add(o.t_valid_ns,
+                                               sog if math.isfinite(sog) else math.nan)
                 elif isinstance(o, MotionRef) and o.heave_m is not None and self._underway:
-                    t = o.t_valid_ns
-                    speed, source = self._water_speed(t)
-                    due |= self._motion_feed.add(t, (t, o.heave_m, o.roll_deg, o.pitch_deg,
-                                                     self.headings.at(t), speed, source))
+                    self._pending.append((o.t_valid_ns, o.heave_m, o.roll_deg, o.pitch_deg))
+                    if self._newest_motion_ns is None or o.t_valid_ns > self._newest_motion_ns:
+                        self._newest_motion_ns = o.t_valid_ns
                 elif isinstance(o, MotionRef) and o.heave_m is not None and \
                         self._motion_gate.open:
                     # the heading known now, not after later gyro samples arrived
                     t = o.t_valid_ns
                     due |= self._motion_feed.add(t, (t, o.heave_m, o.roll_deg, o.pitch_deg,
                                                      self.headings.at(t)))
+            if self._pending:
+                due |= self._release()
             if due:
                 if self.defer_heavy:
                     self._motion_due = True
                 else:
                     recs += self._feed_motion()
-        if self.gps_velocity is not None:
+        if self.gps_velocity is None:
+            self._logs = []  # only the GPS-velocity estimator is fed the log's samples
+        else:
             vel = [o for o in outs if isinstance(o, BodyVelocity)]
             feed: list[object] = [*self._logs, *vel]
             feed.sort(key=lambda x: getattr(x, "t_valid_ns", 0))
@@ -198,14 +221,37 @@ class SyncProcessor(Processor):
                     recs += self._feed_gps()
         return recs
 
+    def _release(self, force: bool = False) -> bool:
+        """Hand the waiting motion samples whose time every other stream has reached (all of
+        them with ``force``) to the estimator's feed, with their heading and speed; True when
+        the feed is due."""
+        sy, pending = self.cfg.sync, self._pending
+        newest = self._newest_motion_ns
+        due = False
+        while pending:
+            t = pending[0][0]
+            if not (force or len(pending) > _MAX_PENDING
+                    or (newest is not None and newest - t > _LOG_MAX_AGE_NS)):
+                if sy.heading is not None and not self.headings.passed(t):
+                    break
+                if sy.water_speed is not None and not self._log_track.passed(t):
+                    break
+                if sy.velocity is not None and not self._ground_track.passed(t):
+                    break
+            _, heave_m, roll_deg, pitch_deg = pending.popleft()
+            speed, source = self._water_speed(t)
+            due |= self._motion_feed.add(t, (t, heave_m, roll_deg, pitch_deg,
+                                             self.headings.at(t), speed, source))
+        return due
+
     def _water_speed(self, t_ns: int) -> tuple[float, str]:
         """The speed through the water at ``t_ns`` (m/s, NaN unknown) and where it came from."""
-        log_stw = self._log_stw
-        if log_stw is not None and 0 <= t_ns - log_stw[0] <= _LOG_MAX_AGE_NS:
-            return log_stw[1], "log"
+        stw = self._log_track.at(t_ns)
+        if math.isfinite(stw):
+            return stw, "log"
         if math.isfinite(self._gps_stw_m_s):
             return self._gps_stw_m_s, "gps_velocity"
-        sog = self._motion_gate.speed_m_s
+        sog = self._ground_track.at(t_ns)
         if math.isfinite(sog):
             return sog, "ground"
         return math.nan, "none"

@@ -14,7 +14,7 @@ import pytest
 
 from gateway.recording import iter_messages
 from gateway.sim.runner import SimRunner, gateway_config_text
-from gateway.sim.scenario import demo_scenario
+from gateway.sim.scenario import demo_scenario, underway_scenario
 from tests.faults_common import validate_schemas
 
 pytestmark = pytest.mark.timeout(180)
@@ -66,3 +66,37 @@ def test_live_run_and_replay_agree(tmp_path: Path) -> None:
         assert len(common) >= len(msgs) - 3, topic
         for t, m in common:
             assert got[t] == m, (topic, t)
+
+
+def test_under_way_live_run_and_replay_agree(tmp_path: Path) -> None:
+    """Under way (issue 18) the motion-RAO estimates of the live run come back exactly in
+    replay: each motion sample's heading and speed through the water come from the readings in
+    force at its time, however the compass's, the log's and the MRU's frames interleaved."""
+    sc = underway_scenario()
+    runner = SimRunner(sc, tmp_path / "dev")
+    cfg = tmp_path / "gateway.toml"
+    cfg.write_text(gateway_config_text(sc, tmp_path / "dev", str(tmp_path / "rec"))
+                   + "\n[motion_rao]\nunderway = true\nn_fft = 128\nn_avg = 4\noverlap = 0.5\n"
+                     "publish_period = 5\n")
+    runner.start()
+    log = tmp_path / "gateway.log"
+    try:
+        with log.open("w") as logf:
+            proc = subprocess.Popen([sys.executable, "-m", "gateway.cli", "run", "-c", str(cfg)],
+                                    stdout=logf, stderr=subprocess.STDOUT)
+        time.sleep(55.0)
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(timeout=30) == 0, log.read_text()
+    finally:
+        runner.stop()
+    files = sorted((tmp_path / "rec").glob("*.mcap"))
+    live = _derived(files)["/waves/motion_rao"] if files else []
+    assert len(live) >= 2, log.read_text()
+    out = tmp_path / "replay.mcap"
+    r = subprocess.run([sys.executable, "-m", "gateway.cli", "replay", *map(str, files),
+                        "-o", str(out)], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    rep = dict(_derived(out)["/waves/motion_rao"])
+    for t, m in live:
+        assert m["speed_source"] == "log" and abs(m["speed_m_s"] - 5.0) < 0.2, m  # type: ignore[operator]
+        assert rep.get(t) == m, (t, m, rep.get(t))

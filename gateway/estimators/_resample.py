@@ -62,7 +62,8 @@ class Resampler:
         self.heading_360 = heading_360
         self.dropped = 0
         self._t: int | None = None
-        self._v: FloatArray | None = None
+        self._v: FloatArray | None = None  # the carried sample, its heading as it came
+        self._turns = 0.0  # the carried sample's whole turns of unwrapping
         self._fresh = True  # no grid point can have come out yet
 
     def _empty(self) -> tuple[IntArray, FloatArray]:
@@ -88,10 +89,19 @@ class Resampler:
             t = np.concatenate([[self._t], t])
             v = np.concatenate([self._v[None, :], v])
         h = self.heading
-        # heading unwrapped along the samples (the carried sample is already unwrapped)
-        v[1:, h] = v[0, h] + np.cumsum(wrap180(np.diff(v[:, h])))
+        # Heading unwrapped along the samples as the sample's own value plus whole turns: the
+        # turns are integers, summed exactly, so a sample's unwrapped heading is the same bits
+        # however the samples were split into calls (a running float sum of the steps is not).
+        raw = v[:, h].copy()
+        step = np.diff(raw)
+        turns = np.rint((step - wrap180(step)) / 360.0)
+        turns[~np.isfinite(turns)] = 0.0  # a missing heading takes no turn with it
+        m = self._turns - np.concatenate([[0.0], np.cumsum(turns)])
+        v[:, h] = raw + 360.0 * m
         first = self._fresh
         self._t, self._v = int(t[-1]), v[-1].copy()
+        self._v[h] = raw[-1]
+        self._turns = float(m[-1])
         if t.size < 2 and not self.lone_first:
             return self._empty()
         self._fresh = False

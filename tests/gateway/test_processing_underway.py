@@ -137,10 +137,18 @@ class _Collect(Processor):
         return []
 
 
+def _differing(a: list[tuple[int, dict[str, Any]]],
+               b: list[tuple[int, dict[str, Any]]]) -> list[tuple[int, str, Any, Any]]:
+    """The fields that differ between two lists of estimates (time, field, a, b)."""
+    return [(t, k, x[k], y.get(k)) for (t, x), (_, y) in zip(a, b, strict=True)
+            for k in x if x[k] != y.get(k)][:10]
+
+
 def test_live_batches_on_the_worker_thread_give_the_replay_estimates(
         runs: dict[str, Any], tmp_path: Path) -> None:
-    """The daemon's way (random batches, the estimator updates taken as jobs) gives the estimates
-    of one sample at a time, with the same speed and source (the first 900 s)."""
+    """The daemon's way (random batches, the estimator updates taken as jobs) and another
+    interleaving of the sensors' samples give the estimates of one sample at a time exactly, with
+    the same speed and source (the first 900 s)."""
     cfg = parse_config(runs["cfg"].read_text(), str(tmp_path))
     col = _Collect()
     rp = Replayer(cfg, lambda b: None, processors=[col])
@@ -169,8 +177,23 @@ def test_live_batches_on_the_worker_thread_give_the_replay_estimates(
     got += live.finish()
     have = estimates(got)
     assert len(want) >= 5 and [t for t, _ in have] == [t for t, _ in want]
-    for (_t, a), (_t2, b) in zip(have, want, strict=True):
-        assert (a["method"], a["speed_source"], a["window_start_ns"]) == \
-            (b["method"], b["speed_source"], b["window_start_ns"])
-        assert a["speed_m_s"] == pytest.approx(b["speed_m_s"], rel=1e-9)
-        assert a["hs_m"] == pytest.approx(b["hs_m"], rel=1e-6)
+    assert {a["speed_source"] for _, a in want} == {"log"}
+    assert have == want, _differing(have, want)  # every field, to the bit
+
+    # The sensors' samples interleaved otherwise, as frames arriving live on several ports
+    # may be: each delayed at random by up to 0.5 s (each sensor's own order kept). The same
+    # estimates, to the bit.
+    arrival: dict[str, int] = {}
+    keyed = []
+    for n, s in enumerate(samples):
+        a = max(arrival.get(s.sensor, 0), s.t_valid_ns + rng.randrange(500_000_000))
+        arrival[s.sensor] = a
+        keyed.append((a, n, s))
+    mixed_order = [s for _, _, s in sorted(keyed, key=lambda x: x[:2])]
+    assert mixed_order != samples
+    mixed = SyncProcessor(cfg)
+    got = []
+    for i in range(0, len(mixed_order), 7):
+        got += mixed.process(mixed_order[i:i + 7])
+    have = estimates(got + mixed.finish())
+    assert have == want, _differing(have, want)

@@ -11,6 +11,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from gateway.angles import circular_mean_deg, wrap180, wrap180_scalar
+from gateway.estimators._exactsum import ExactSum
 from gateway.estimators._grid import gap_free_runs, ingest_and_publish, publish_period_steps
 from gateway.estimators._resample import Resampler
 from gateway.estimators.motion_rao.gateway_method import GatewaySolver, Model, Stats
@@ -240,10 +241,11 @@ class MotionRaoEstimator:
         # gateway: the current window at one heading
         self._seg_ref: float | None = None
         self._seg_start_k = 0
-        self._seg_sin = 0.0
-        self._seg_cos = 0.0
+        # exact sums: the window means must not depend on how the samples were batched
+        self._seg_sin = ExactSum()
+        self._seg_cos = ExactSum()
         self._seg_speed_ref = math.nan  # under way: the speed at the start of the window
-        self._seg_speed_sum = 0.0
+        self._seg_speed_sum = ExactSum()
         self._seg_n = 0
         self._buf = np.zeros((0, 3))
         self._buf_k0 = 0
@@ -371,10 +373,10 @@ class MotionRaoEstimator:
     def _start_window(self, k: int, heading: float, speed_m_s: float = math.nan) -> None:
         self._seg_ref = heading
         self._seg_speed_ref = speed_m_s
-        self._seg_speed_sum = 0.0
+        self._seg_speed_sum = ExactSum()
         self._seg_n = 0
         self._seg_start_k = k
-        self._seg_sin = self._seg_cos = 0.0
+        self._seg_sin, self._seg_cos = ExactSum(), ExactSum()
         self._buf = np.zeros((0, 3))
         self._buf_k0 = k
         self._cur_sum = np.zeros_like(self._cur_sum)
@@ -384,10 +386,10 @@ class MotionRaoEstimator:
 
     def _append(self, ks: IntArray, v: FloatArray) -> None:
         r = np.radians(v[:, 3])
-        self._seg_sin += float(np.sin(r).sum())
-        self._seg_cos += float(np.cos(r).sum())
+        self._seg_sin.add(np.sin(r).tolist())
+        self._seg_cos.add(np.cos(r).tolist())
         if self.params.underway:
-            self._seg_speed_sum += float(v[:, 4].sum())
+            self._seg_speed_sum.add(v[:, 4].tolist())
             self._seg_n += v.shape[0]
         if self._buf.shape[0] == 0:
             self._buf_k0 = int(ks[0])
@@ -398,32 +400,32 @@ class MotionRaoEstimator:
         if nseg == 0:
             return
         ends = self._buf_k0 + np.arange(nseg) * w.hop + w.n_fft - 1  # grid index of each end
-        k_new = int(ends[-1])
         dt_s = p.dt_ns * 1e-9
-        if math.isfinite(p.memory_s):
-            wts = np.exp(-(k_new - ends) * dt_s / p.memory_s)
-            old = math.exp(-(k_new - self._cur_t_k) * dt_s / p.memory_s)
-        else:
-            wts, old = np.ones(nseg), 1.0
         per_seg = np.einsum("isw,jsw->sijw", f, np.conj(f)) * w.scale  # (nseg, 3, 3, nb)
-        self._cur_sum = self._cur_sum * old + np.einsum("s,sijw->ijw", wts, per_seg)
-        self._cur_k = self._cur_k * old + float(wts.sum())
-        self._cur_t_k = k_new
+        # one segment at a time, each decaying the sum to its end: the same bits however many
+        # segments this call completed (live batches differ from replay's)
+        for i, e in enumerate(ends.tolist()):
+            old = (math.exp(-(e - self._cur_t_k) * dt_s / p.memory_s)
+                   if math.isfinite(p.memory_s) else 1.0)
+            self._cur_sum = self._cur_sum * old + per_seg[i]
+            self._cur_k = self._cur_k * old + 1.0
+            self._cur_t_k = e
         self._recent.extend((int(e), per_seg[i]) for i, e in enumerate(ends))
         del self._recent[: -p.n_avg * 2 ** (p.change_scales - 1)]
         self._buf = self._buf[nseg * w.hop:]
         self._buf_k0 += nseg * w.hop
 
     def _seg_heading(self) -> float:
-        if self._seg_sin == 0.0 and self._seg_cos == 0.0:
+        s, c = self._seg_sin.value, self._seg_cos.value
+        if s == 0.0 and c == 0.0:
             return self._last_heading
-        return math.degrees(math.atan2(self._seg_sin, self._seg_cos)) % 360.0
+        return math.degrees(math.atan2(s, c)) % 360.0
 
     def _seg_speed(self) -> float:
         """The current window's mean speed through the water (NaN without ``underway``)."""
         if self._seg_n == 0:
             return self._seg_speed_ref
-        return self._seg_speed_sum / self._seg_n
+        return self._seg_speed_sum.value / self._seg_n
 
     def _seg_underway(self) -> bool:
         """The current window is under way: solved by :func:`estimate_underway`."""

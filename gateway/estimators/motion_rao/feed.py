@@ -98,6 +98,11 @@ class HeadingTrack:
             i0 = 0
         self._i0 = i0
 
+    def passed(self, t_ns: int) -> bool:
+        """True once a heading at or after ``t_ns`` has been added (the heading at ``t_ns`` is
+        then final)."""
+        return len(self.t) > self._i0 and self.t[-1] >= t_ns
+
     def at(self, t_ns: int) -> float:
         """Heading (0-360) at ``t_ns``, linear between headings; before the first or after the
         last heading the nearest one is held, never extrapolated; NaN with none."""
@@ -111,3 +116,47 @@ class HeadingTrack:
         j = bisect.bisect_right(t, t_ns, i0) - 1
         t0, h0 = t[j], h[j]
         return (h0 + (h[j + 1] - h0) * ((t_ns - t0) / (t[j + 1] - t0))) % 360.0
+
+
+class StepTrack:
+    """Recent readings of one sensor (a speed through the water, say), to give each motion
+    sample the reading in force at its time, whatever order the two streams arrived in.
+
+    A reading holds from its time until the next one, for at most ``max_age_ns``; a NaN reading
+    (invalid) still counts as having passed its time. :meth:`passed` says whether the stream has
+    reached a time, so that a caller can wait for it: the value at ``t`` is then final.
+
+    Parameters
+    ----------
+    max_age_ns : int
+        A reading older than this before a query's time is not in force, ns.
+    """
+
+    def __init__(self, max_age_ns: int) -> None:
+        self.max_age_ns = max_age_ns
+        self.t: list[int] = []
+        self.v: list[float] = []
+
+    def add(self, t_ns: int, value: float) -> None:
+        """Add a reading (NaN: invalid) valid at ``t_ns``; one before the newest is ignored."""
+        if self.t and t_ns < self.t[-1]:
+            return
+        self.t.append(t_ns)
+        self.v.append(value)
+        if len(self.t) > 4096:  # readings far older than any query still waiting
+            del self.t[:2048], self.v[:2048]
+
+    def passed(self, t_ns: int) -> bool:
+        """True once a reading at or after ``t_ns`` has been added."""
+        return bool(self.t) and self.t[-1] >= t_ns
+
+    def at(self, t_ns: int) -> float:
+        """The newest finite reading at or before ``t_ns`` and at most ``max_age_ns`` older;
+        NaN without one."""
+        t, v = self.t, self.v
+        j = bisect.bisect_right(t, t_ns) - 1
+        while j >= 0 and t_ns - t[j] <= self.max_age_ns:
+            if math.isfinite(v[j]):
+                return v[j]
+            j -= 1
+        return math.nan

@@ -10,10 +10,12 @@ import sys
 import numpy as np
 import pytest
 
+from gateway.estimators._exactsum import ExactSum
 from gateway.estimators._resample import Resampler
 from gateway.estimators._segments import enbw_bins, hann_periodic, segment_ffts
 from gateway.estimators.gps_velocity import GpsVelocityParams, SpeedLogHold
 from gateway.estimators.motion_rao import HeadingTrack, MotionRaoParams, StationKeepingGate
+from gateway.estimators.motion_rao.feed import StepTrack
 
 
 def test_params_and_packages_load_neither_numpy_nor_scipy() -> None:
@@ -77,6 +79,61 @@ def test_resampler_motion_options_wrap_the_heading_and_drop_non_finite_rows() ->
                                                             [1.0, 1.0]]))
     assert ks.tolist() == [0, 1, 2] and rs.dropped == 1
     assert vals[:, 1].tolist() == pytest.approx([359.0, 0.0, 1.0])
+
+
+@pytest.mark.parametrize("gps", [False, True])
+def test_resampler_output_does_not_depend_on_how_the_samples_were_split(gps: bool) -> None:
+    """Live the estimators get other batches than in replay: the grid values, the unwrapped
+    heading included (a ship turning through north several times), must be the same bits."""
+    rng = np.random.default_rng(7)
+    n, dt = 3000, 100_000_000
+    t = np.cumsum(rng.integers(80_000_000, 120_000_000, n)).astype(np.int64)
+    heading = np.mod(np.cumsum(rng.normal(2.0, 3.0, n)) + 0.1234567, 360.0)
+    v = np.column_stack([rng.normal(size=n), heading, rng.normal(size=n)])
+    kw = dict(required=2, exact=True, lone_first=False, heading_360=False) if gps else {}
+
+    def run(cuts: list[int]) -> tuple[list[int], list[list[float]]]:
+        rs = Resampler(dt, 5 * dt, columns=3, heading=1, **kw)  # type: ignore[arg-type]
+        ks: list[int] = []
+        vals: list[list[float]] = []
+        for a, b in zip([0, *cuts], [*cuts, n], strict=True):
+            k, x = rs.push(t[a:b], v[a:b])
+            ks += k.tolist()
+            vals += x.tolist()
+        return ks, vals
+
+    whole = run([])
+    assert len(whole[0]) > 2500
+    assert np.count_nonzero(np.abs(np.diff(heading)) > 180.0) >= 10  # through north often
+    for seed in range(3):
+        cuts = sorted(np.random.default_rng(seed).choice(np.arange(1, n), 400, replace=False))
+        assert run([int(c) for c in cuts]) == whole
+
+
+def test_exact_sum_is_the_same_bits_in_any_grouping() -> None:
+    x = np.random.default_rng(1).normal(20.0, 1e-3, 10_000)
+    whole = ExactSum()
+    whole.add(x.tolist())
+    parts = ExactSum()
+    for chunk in np.array_split(x, 37):
+        parts.add(chunk.tolist())
+    assert whole.value == parts.value == math.fsum(x.tolist())
+    assert not ExactSum() and ExactSum().value == 0.0
+    nan = ExactSum()
+    nan.add([1.0, math.nan])
+    assert math.isnan(nan.value)
+
+
+def test_step_track_gives_the_reading_in_force_and_says_when_a_time_is_passed() -> None:
+    tr = StepTrack(max_age_ns=10)
+    assert not tr.passed(0) and math.isnan(tr.at(0))
+    tr.add(100, 5.0)
+    tr.add(105, math.nan)  # an invalid reading: passes its time, holds no value
+    tr.add(103, 9.0)  # older than the newest: ignored
+    assert tr.passed(105) and not tr.passed(106)
+    assert math.isnan(tr.at(99))
+    assert tr.at(100) == tr.at(107) == tr.at(110) == 5.0  # the valid one, while not too old
+    assert math.isnan(tr.at(111))
 
 
 def test_segment_ffts_are_per_segment_rffts_of_the_windowed_data() -> None:
