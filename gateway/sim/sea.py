@@ -32,7 +32,13 @@ the directions are drawn from D(theta) = G(s) cos^(2s)((theta - theta_0) / 2) (L
 al. 1963; Mitsuyasu et al. 1975) by inverse transform, stratified (one draw per equal-probability
 stratum, strata shuffled across the frequency bins) so 300 components represent the distribution
 well. One direction per frequency (single summation) keeps the field ergodic; a double summation
-with shared frequencies would phase-lock directions (Jefferys 1987).
+with shared frequencies would phase-lock directions (Jefferys 1987). The price: within one
+spectral-analysis bin the sea is only as short-crested as the components that share it. With a
+few hundred components a 2048-point Welch bin holds about one, so the motions' cross-spectra are
+those of a long-crested wave from that component's direction, and a directional estimator rightly
+finds that, not the nominal spreading (issue 18: a dead head sea with s = 4 and 300 components
+read as a long-crested sea from 50 deg off the bow). Use the 2000 the scenario allows where an
+estimator is judged on a spread sea.
 
 The sea is defined in the frame moving with the current: its frequencies are the intrinsic ones (a
 buoy drifting with the water sees them). :mod:`gateway.sim.vessel` evaluates the phases at the

@@ -38,7 +38,7 @@ def _scenario(tmp: Path) -> Path:
     sea, a speed change from 10 to 15 kn at 1400-1420 s."""
     s = (ROOT / "config" / "sim" / "s175_short_crested.toml").read_text()
     s = s.replace("duration = 8100 ", "duration = 2000 ")
-    s = s.replace("wave_components = 300", "wave_components = 150")
+    s = s.replace("wave_components = 2000 ", "wave_components = 150 ")
     s = s.replace("speed_m_s = 5.144444 ",
                   "speed_m_s = [[0, 5.144444], [1400, 5.144444], [1420, 7.716667]] ")
     s = s.replace("rate_of_turn_deg_s = 0.3", "rate_of_turn_deg_s = 3.0")
@@ -46,7 +46,7 @@ def _scenario(tmp: Path) -> Path:
     i, j = s.index("[[vessel.heading]]"), s.index("[[devices]]")
     s = (s[:i] + "[[vessel.heading]]\nt = 0\nheading_deg = 0.0\n\n"
          "[[vessel.heading]]\nt = 700\nheading_deg = 180.0\n\n" + s[j:])
-    assert "duration = 2000" in s and "[1420, 7.716667]" in s
+    assert "duration = 2000" in s and "[1420, 7.716667]" in s and "components = 150 " in s
     path = tmp / "s175_legs.toml"
     path.write_text(s)
     return path
