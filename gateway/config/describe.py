@@ -19,11 +19,27 @@ def _rao_source(v: VesselConfig) -> str:
     return f" {src}" if src else ""
 
 
-def _set_keys(params: object, keys: tuple[Key, ...]) -> str:
-    """``key=value unit`` of each parameter that differs from its default, or ""."""
+def _lags(cfg: GatewayConfig) -> str:
+    """The hull's lags T_lon, T_lat (eq. 7) the GPS-velocity estimator uses, and where."""
+    v, gp = cfg.vessel, cfg.gps_velocity
+
+    def one(name: str, t_s: float, auto: bool) -> str:
+        # six digits: 2 pi, the default, reads 6.28319 rather than its 16-digit repr
+        return f"{name}=auto (from {t_s:.6g} s until calibrated)" if auto \
+            else f"{name}={t_s:.6g} s"
+    return (f"  hull lags (eq. 7): {one('t_lon', gp.t_lon_s, v.t_lon_auto)}, "
+            f"{one('t_lat', gp.t_lat_s, v.t_lat_auto)}, at the {gp.lag_frequency} frequency")
+
+
+def _set_keys(params: object, keys: tuple[Key, ...],
+              elsewhere: frozenset[str] = frozenset()) -> str:
+    """``key=value unit`` of each parameter that differs from its default, or ""; not the
+    fields in ``elsewhere`` (printed on another line)."""
     out = []
     for k in keys:
         assert k.field is not None
+        if k.field in elsewhere:
+            continue
         v = getattr(params, k.field)
         if v != k.default:
             # bool before number: True is an int, and "underway=1" is not what the user wrote
@@ -44,12 +60,13 @@ def describe(cfg: GatewayConfig) -> str:
     Returns
     -------
     str
-        Some lines, without a final newline; ``[motion_rao]`` and ``[gps_velocity]`` only when
-        the config sets a parameter of theirs.
+        Some lines, without a final newline; the hull's lags under the vessel (always: the
+        GPS-velocity estimator's amplitudes scale with them), ``[motion_rao]`` and
+        ``[gps_velocity]`` only when the config sets another parameter of theirs.
     """
     lines = [f"config {cfg.path}: OK", f"vessel: {cfg.vessel.name}"
              + (f" (RAO {cfg.vessel.rao}{_rao_source(cfg.vessel)})" if cfg.vessel.rao
-                else " (no RAO file)")]
+                else " (no RAO file)"), _lags(cfg)]
     for s in cfg.sensors:
         where = s.port if s.port else ", ".join(f"{k}={v}" for k, v in s.options.items())
         extra = f" @ {s.baudrate} Bd" if s.transport == "stream" and "://" not in (s.port or "") \
@@ -64,9 +81,11 @@ def describe(cfg: GatewayConfig) -> str:
     lines.append(f"record: {'to ' + str(rc.dir) if rc.enabled else 'off'}"
                  f" (rotate at {rc.rotate_size_mb} MB / {rc.rotate_minutes} min,"
                  f" flush every {rc.flush_interval_s} s)")
-    for name, params, keys in (("motion_rao", cfg.motion_rao, MOTION_RAO),
-                               ("gps_velocity", cfg.gps_velocity, GPS_VELOCITY)):
-        changed = _set_keys(params, keys)
+    on_vessel_line = frozenset({"t_lon_s", "t_lat_s", "lag_frequency"})
+    for name, params, keys, elsewhere in (
+            ("motion_rao", cfg.motion_rao, MOTION_RAO, frozenset[str]()),
+            ("gps_velocity", cfg.gps_velocity, GPS_VELOCITY, on_vessel_line)):
+        changed = _set_keys(params, keys, elsewhere)
         if changed:
             lines.append(f"{name}: {changed}")
     return "\n".join(lines)

@@ -31,7 +31,7 @@ from gateway.config.model import (
     VesselConfig,
 )
 from gateway.config.net import baud_check
-from gateway.tomlcheck import REQUIRED, Bound, number
+from gateway.tomlcheck import REQUIRED, Bound, number, short
 
 #: Marks a row whose default is that of its dataclass field.
 _FROM_FIELD: Any = object()
@@ -126,6 +126,30 @@ TRANSPORT_OF_DRIVER: Mapping[str, str] = {
 def _not_empty(v: str) -> str | None:
     return None if v.strip() else "must not be empty"
 
+
+#: The range of the hull's lags T_lon, T_lat (eq. 7 of Arai et al. 2011, 2 pi times a time
+#: constant): 0 is a hull that follows the water particles exactly, 600 s a time constant of
+#: about 95 s, beyond any ship's surge or sway response to waves.
+LAG_BOUND = Bound(0.0, 600.0, "s")
+
+
+def _lag_check(v: str | float) -> str | None:
+    """A check of ``vessel.t_lon``, ``vessel.t_lat``: ``"auto"`` or seconds within
+    :data:`LAG_BOUND`."""
+    if isinstance(v, float):
+        return LAG_BOUND(v)
+    return None if v == "auto" else \
+        f'must be "auto" or a number of seconds {LAG_BOUND.describe()} (got {short(v)})'
+
+
+_LAG_DOC = ("s, T_{} of Arai et al. 2011 eq. 7, the GPS-velocity estimator's {} response "
+            "`F = 1 / sqrt(1 + (T w_e / 2 pi)^2)`: 2 pi times the time constant of the hull's "
+            "first-order {} response to the waves' particle velocity. The default 2 pi is a time "
+            "constant of 1 s, a small craft's; larger for larger ships (a 175 m hull: 20-30 s). "
+            '`"auto"`: calibrated online against the motion-RAO estimator (needs `vessel.rao` and '
+            "`sync.motion`), starting from the default. Replaces `gps_velocity.t_{}` (set one of "
+            "the two)")
+
 VESSEL: tuple[Key, ...] = _with_defaults(
     VesselConfig,
     Key("vessel", "name", str, field="name"),
@@ -136,6 +160,10 @@ VESSEL: tuple[Key, ...] = _with_defaults(
     Key("vessel", "rao_speed_index", int, bound=Bound(0, 1000), field="rao_speed_index",
         readme=True, doc="ShipX `.re1` files only: which of the file's speeds to read (0 = the "
         "first; an error for any other format or past the last)"),
+    Key("vessel", "t_lon", (str, float), bound=LAG_BOUND, field="t_lon_s", check=_lag_check,
+        readme=True, shown_default="2 pi", doc=_LAG_DOC.format("lon", "surge", "surge", "lon")),
+    Key("vessel", "t_lat", (str, float), bound=LAG_BOUND, field="t_lat_s", check=_lag_check,
+        readme=True, shown_default="2 pi", doc=_LAG_DOC.format("lat", "sway", "sway", "lat")),
 )
 
 SENSORS: tuple[Key, ...] = (

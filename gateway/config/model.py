@@ -46,12 +46,24 @@ class VesselConfig:
     """``[vessel]``. ``rao_ulen_m`` is WAMIT's length scale ULEN for a ``.4`` file,
     ``rao_speed_index`` which speed of a ShipX ``.re1`` file; ``rao_table`` is the table as read
     (and checked) while parsing, so that the estimator does not read the file a second time;
-    ``rao_speeds`` every speed of a file that holds more than one (ShipX ``.re1``), else None."""
+    ``rao_speeds`` every speed of a file that holds more than one (ShipX ``.re1``), else None.
+
+    ``t_lon_s``, ``t_lat_s`` are the hull's surge and sway lags, Arai et al. 2011's T_lon, T_lat
+    of eq. 7 (``vessel.t_lon``, ``vessel.t_lat``), as the GPS-velocity estimator starts with them:
+    the parser puts the same values into ``GatewayConfig.gps_velocity``, which is what the
+    estimator is built from. ``t_lon_auto``, ``t_lat_auto``: the config said ``"auto"``
+    (calibrated online against the motion-RAO estimator; until then the value here, the
+    default)."""
 
     name: str = "vessel"
     rao: Path | None = None
     rao_ulen_m: float = 1.0
     rao_speed_index: int = 0
+    # the estimator's defaults: one number, written in GpsVelocityParams
+    t_lon_s: float = GpsVelocityParams.t_lon_s
+    t_lat_s: float = GpsVelocityParams.t_lat_s
+    t_lon_auto: bool = False
+    t_lat_auto: bool = False
     rao_table: RaoTable | None = field(default=None, compare=False, repr=False)
     rao_speeds: RaoSpeeds | None = field(default=None, compare=False, repr=False)
 

@@ -202,13 +202,14 @@ _P = TypeVar("_P", MotionRaoParams, GpsVelocityParams)
 
 
 def _params(c: Checker, raw: Mapping[str, object], name: str, keys: tuple[Key, ...],
-            cls: type[_P]) -> _P:
+            cls: type[_P], given: Mapping[str, Any] | None = None) -> _P:
     """An estimator's ``Params`` from its table ``name``: each key through its row (``false``
     for None where the parameter is optional), then the class's own checks of the parameters
-    together, its ``ValueError`` keyed to the first key it names that the table sets."""
+    together, its ``ValueError`` keyed to the first key it names that the table sets.
+    ``given``: fields set by keys of another table (the vessel's lags), already checked."""
     t = c.table(raw.get(name, {}), name)
     c.unknown(t, name, {k.name for k in keys})
-    values: dict[str, Any] = {}
+    values: dict[str, Any] = dict(given or {})
     for k in keys:
         assert k.field is not None
         if k.off and t.get(k.name) is False:
@@ -234,6 +235,39 @@ def _params(c: Checker, raw: Mapping[str, object], name: str, keys: tuple[Key, .
             next((by_name[n] for n in t if n in by_name), None) or \
             (named[0][1] if named else None)
         raise c.fail(join(name, key.name) if key else name, reason) from None
+
+
+#: The hull's lags: ``vessel`` key -> the ``GpsVelocityParams`` field it sets.
+_LAGS = {"t_lon": "t_lon_s", "t_lat": "t_lat_s"}
+
+
+def _gps_velocity(c: Checker, raw: Mapping[str, object], v: Mapping[str, object],
+                  lags: Mapping[str, float | str], motion_rao: bool) -> GpsVelocityParams:
+    """``[gps_velocity]`` with the vessel's lags T_lon, T_lat (eq. 7) in it.
+
+    One meaning, one place: ``vessel.t_lon`` and ``gps_velocity.t_lon`` (kept for configs
+    written before the vessel keys) set the same field, so a config setting both is an error
+    naming both. ``"auto"`` is calibrated against the motion-RAO estimator, so it needs that
+    estimator (``motion_rao``: ``vessel.rao`` and ``sync.motion`` set); until the calibration
+    has a value the estimator runs on the default.
+    """
+    gv = raw.get("gps_velocity", {})
+    given: dict[str, float] = {}
+    for key, fld in _LAGS.items():
+        if key not in v:
+            continue
+        if isinstance(gv, dict) and key in gv:
+            raise c.fail(f"vessel.{key}", f"gps_velocity.{key} sets it too: the hull's lag is "
+                         f"set once, as vessel.{key} (remove gps_velocity.{key})")
+        val = lags[key]
+        if val == "auto":
+            if not motion_rao:
+                raise c.fail(f"vessel.{key}", '"auto" is calibrated against the motion-RAO '
+                             "estimator, which needs vessel.rao and sync.motion; set a number "
+                             "of seconds instead")
+        else:
+            given[fld] = float(val)
+    return _params(c, raw, "gps_velocity", GPS_VELOCITY, GpsVelocityParams, given)
 
 
 def parse_config(text: str, path: str = "<string>", base: Path | None = None, *,
@@ -285,6 +319,8 @@ def parse_config(text: str, path: str = "<string>", base: Path | None = None, *,
         name=_get(c, v, "vessel", _VESSEL["name"]), rao=rao,
         rao_ulen_m=_get(c, v, "vessel", _VESSEL["rao_ulen"]),
         rao_speed_index=_get(c, v, "vessel", _VESSEL["rao_speed_index"]))
+    # the hull's lags: seconds, or "auto"
+    lags: dict[str, float | str] = {k: _get(c, v, "vessel", _VESSEL[k]) for k in _LAGS}
 
     sensors_raw = raw.get("sensors", [])
     if not isinstance(sensors_raw, list):
@@ -347,7 +383,9 @@ def parse_config(text: str, path: str = "<string>", base: Path | None = None, *,
                      f"than delay_window ({number(sync.delay_window_s)} s)")
 
     motion_rao = _params(c, raw, "motion_rao", MOTION_RAO, MotionRaoParams)
-    gps_velocity = _params(c, raw, "gps_velocity", GPS_VELOCITY, GpsVelocityParams)
+    gps_velocity = _gps_velocity(c, raw, v, lags, rao is not None and sync.motion is not None)
+    vessel = replace(vessel, t_lon_s=gps_velocity.t_lon_s, t_lat_s=gps_velocity.t_lat_s,
+                     t_lon_auto=lags["t_lon"] == "auto", t_lat_auto=lags["t_lat"] == "auto")
     if rao is not None:
         table, speeds = _check_rao(c, vessel, motion_rao if sync.motion is not None else None)
         vessel = replace(vessel, rao_table=table, rao_speeds=speeds)

@@ -7,6 +7,7 @@ the offline writer records, and what the demo and the tests run the gateway with
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 from gateway.sim.scenario import DEFAULT_RAO, Scenario
@@ -30,6 +31,13 @@ def gateway_config_text(scenario: Scenario, run_dir: str | Path,
     device (and the speed log, ``water_speed``, when one sends VHW or PGN 130578); the vessel's RAO
     file when there is one. Paths are absolute, so the text parses from
     anywhere.
+
+    The hull's lags are the simulated hull's, as a user who knows the hull would write them:
+    ``vessel.t_lon = 2 pi tau_x``, ``vessel.t_lat = 2 pi tau_y`` (Arai et al. 2011 eq. 7's T; tau
+    the scenario's ``surge_time_const_s``, ``sway_time_const_s``, else its ``horizontal_lag_s``).
+    A scenario vessel without its own time constants lags at the wave frequency
+    (:class:`gateway.sim.vessel.Vessel`), so its config says ``lag_frequency = "wave"`` too; with
+    them the hull lags at the encounter frequency, the estimator's default.
     """
     sc = scenario
     rao = sc.vessel.rao or (DEFAULT_RAO if DEFAULT_RAO.is_file() else None)
@@ -38,6 +46,10 @@ def gateway_config_text(scenario: Scenario, run_dir: str | Path,
              "[vessel]", f"name = {_toml_str(sc.vessel.name)}"]
     if rao is not None:
         lines.append(f"rao = {_toml_str(str(Path(rao).resolve()))}")
+    hull = sc.vessel
+    tau_x = hull.horizontal_lag_s if hull.surge_time_const_s is None else hull.surge_time_const_s
+    tau_y = hull.horizontal_lag_s if hull.sway_time_const_s is None else hull.sway_time_const_s
+    lines += [f"t_lon = {2.0 * math.pi * tau_x!r}", f"t_lat = {2.0 * math.pi * tau_y!r}"]
     for d in sc.devices:
         lines += ["", "[[sensors]]", f"name = {_toml_str(d.name)}",
                   f"driver = {_toml_str(d.driver)}"]
@@ -58,5 +70,8 @@ def gateway_config_text(scenario: Scenario, run_dir: str | Path,
             ("motion", sc.motion_device.name if sc.motion_device else None),
             ("water_speed", sc.speed_log.name if sc.speed_log else None)]
     lines += ["", "[sync]"] + [f"{k} = {_toml_str(v)}" for k, v in sync if v]
-    lines += ['gps_compass_delay = "auto"', "", "[record]", f"dir = {_toml_str(record_dir)}", ""]
+    lines += ['gps_compass_delay = "auto"', ""]
+    if hull.surge_time_const_s is None and hull.sway_time_const_s is None:
+        lines += ["[gps_velocity]", 'lag_frequency = "wave"', ""]
+    lines += ["[record]", f"dir = {_toml_str(record_dir)}", ""]
     return "\n".join(lines)

@@ -35,11 +35,16 @@ class GpsVelocityParams:
     n_avg : int
         Segments (50 % overlap) averaged per estimate; 1 is the paper.
     t_lon_s, t_lat_s : float
-        T_lon, T_lat of eq. 7, s: 2 pi times the time constants of the surge and sway response.
+        T_lon, T_lat of eq. 7, s: 2 pi times the time constants of the surge and sway response
+        (a config sets them as ``vessel.t_lon``, ``vessel.t_lat``: this table's keys hold the same
+        values, for configs written before those, and a config may set each in one place only).
         Set them per vessel (the paper's Fig. 5: larger for larger ships); the default 2 pi s
-        is the simulator's tau = 1 s.
-    lag_frequency : {'wave', 'encounter'}
-        Where eq. 7 is evaluated (the estimator's docstring).
+        is a lag of time constant 1 s, a small craft's (the simulator's demo vessel).
+    lag_frequency : {'encounter', 'wave'}
+        Where eq. 7 is evaluated: at each bin's encounter frequency (default: eq. 7 as written,
+        the hull meets the wave at w_e) or at the wave frequency of its root of eq. 6 (``"wave"``:
+        a hull modelled as lagging there, the simulator's vessel without its own surge and sway
+        time constants). The two agree at zero speed (the estimator's docstring).
     current_cutoff_hz : float
         Cut-off of the splitter's low-pass, Hz (paper: 1/30 or 1/60).
     lowpass_order : int
@@ -118,7 +123,7 @@ class GpsVelocityParams:
     n_avg: int = 1
     t_lon_s: float = 2.0 * math.pi
     t_lat_s: float = 2.0 * math.pi
-    lag_frequency: Literal["wave", "encounter"] = "wave"
+    lag_frequency: Literal["encounter", "wave"] = "encounter"
     current_cutoff_hz: float = 1.0 / 60.0
     lowpass_order: int = 2
     min_encounter_hz: float | None = None
@@ -163,8 +168,8 @@ class GpsVelocityParams:
         for name in ("t_lon_s", "t_lat_s"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"{name} must be >= 0")
-        if self.lag_frequency not in ("wave", "encounter"):
-            raise ValueError("lag_frequency must be 'wave' or 'encounter'")
+        if self.lag_frequency not in ("encounter", "wave"):
+            raise ValueError("lag_frequency must be 'encounter' or 'wave'")
         if not 0 < self.current_cutoff_hz < self.fs_hz / 2:
             raise ValueError("need 0 < current_cutoff_hz < fs_hz / 2")
         if self.lowpass_order < 1:

@@ -243,7 +243,7 @@ def test_hull_lag_at_the_encounter_frequency() -> None:
     args = ((t * 1e9).astype(np.int64), u, np.zeros(n), np.zeros(n))
     wd = we * a * np.sin(we * t0)
     enc = estimate_gps_velocity(*args, params=p.with_(lag_frequency="encounter"), w_down_m_s=wd)
-    wave = estimate_gps_velocity(*args, params=p, w_down_m_s=wd)
+    wave = estimate_gps_velocity(*args, params=p.with_(lag_frequency="wave"), w_down_m_s=wd)
     c = enc.components[0]
     assert c.amplitude_m == pytest.approx(a, rel=0.01)
     assert c.period_s == pytest.approx(2 * math.pi / w, rel=1e-2)
