@@ -177,6 +177,37 @@ class GpsVelocityEstimator:
         and hand them over together when one reaches a boundary, without changing anything."""
         return self._period * self.params.dt_ns
 
+    def set_lags(self, t_lon_s: float, t_lat_s: float) -> None:
+        """Use eq. 7's ``T_lon``, ``T_lat`` (s) from the next estimate on.
+
+        The estimates already made keep the lags they were made with (each carries its own in
+        ``t_lon_s``, ``t_lat_s``); the data and filters are kept, nothing is recomputed. This is
+        how ``vessel.t_lon = "auto"`` applies the online calibration
+        (:class:`gateway.estimators.lag_calibration.LagCalibrator`).
+
+        Parameters
+        ----------
+        t_lon_s, t_lat_s : float
+            The lags, s, finite and >= 0.
+
+        Raises
+        ------
+        ValueError
+            When either is negative or not finite.
+
+        Examples
+        --------
+        >>> est = GpsVelocityEstimator()
+        >>> est.set_lags(25.0, 19.0)
+        >>> (est.params.t_lon_s, est.params.t_lat_s)
+        (25.0, 19.0)
+        """
+        for name, val in (("t_lon_s", t_lon_s), ("t_lat_s", t_lat_s)):
+            if not (math.isfinite(val) and val >= 0):
+                raise ValueError(f"{name} must be finite and >= 0, got {val!r}")
+        # only the FFT part reads the lags, and only when an estimate is made
+        self.params = self.params.with_(t_lon_s=float(t_lon_s), t_lat_s=float(t_lat_s))
+
     def reset(self) -> None:
         """Forget everything: data, filters, the current."""
         p = self.params
@@ -452,6 +483,13 @@ class GpsVelocityEstimator:
             flags=tuple(flags),
             frequency_hz=sp.f_hz,
             velocity_spectrum_m2_s2=part.energy,
+            surge_spectrum_m2_s2=sp.uu,
+            sway_spectrum_m2_s2=sp.vv,
+            cross_spectrum_m2_s2=sp.uv,
+            spectra_dof=sp.dof,
+            t_lon_s=p.t_lon_s,
+            t_lat_s=p.t_lat_s,
+            lag_frequency=p.lag_frequency,
         )
 
 

@@ -104,10 +104,14 @@ class FftPart:
     # -- the hull's response -------------------------------------------------------------------
 
     def _lags(self, sl: slice, omega: FloatArray) -> tuple[ComplexArray, ComplexArray]:
-        """The lags of bins ``sl`` (eq. 7): at ``omega`` (wave frequencies, negative for bins
-        outrun by the ship), or at the bins' own encounter frequencies with that sign."""
+        """The lags of bins ``sl`` (eq. 7): at the bins' own (positive) encounter frequencies,
+        or with ``lag_frequency = "wave"`` at ``omega`` (wave frequencies, negative for bins
+        outrun by the ship)."""
         p = self.p
-        w = np.copysign(self.w_obs[sl], omega) if p.lag_frequency == "encounter" else omega
+        # The hull filters the signal it meets, in time: the FFT of its lagged velocity at the
+        # bin's +|w_e| holds F(|w_e|), outrun or not (its conjugate turned the phase by
+        # 2 atan(T |w_e| / 2 pi), and with it the vertical velocity's vote).
+        w = self.w_obs[sl] if p.lag_frequency == "encounter" else omega
         return response_complex(w, p.t_lon_s), response_complex(w, p.t_lat_s)  # eq. 7
 
     def _corrected(self, sl: slice, omega: FloatArray) -> tuple[FloatArray, FloatArray,

@@ -11,6 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 FloatArray = NDArray[np.float64]
+ComplexArray = NDArray[np.complex128]
 
 
 def _num(x: float) -> float | None:
@@ -151,6 +152,16 @@ class GpsWaveEstimate:
     frequency_hz, velocity_spectrum_m2_s2 : ndarray
         The band's encounter frequencies and per-bin wave-velocity energy ``C_uu + C_vv``
         (``A_k^2`` units, (m/s)^2 per bin), for plots.
+    surge_spectrum_m2_s2, sway_spectrum_m2_s2 : ndarray or None
+        ``C_uu`` and ``C_vv`` per bin as measured (before eq. 7's lag correction), same units;
+        ``cross_spectrum_m2_s2`` is ``C_uv = X_u conj(X_v)``. Not in the message: they feed the
+        lag calibration (:mod:`gateway.estimators.lag_calibration`).
+    spectra_dof : float
+        Degrees of freedom of each bin's spectrum (2 per segment, ``2 n_avg``).
+    t_lon_s, t_lat_s : float
+        The eq. 7 lags this estimate was made with (:meth:`GpsVelocityEstimator.set_lags`).
+    lag_frequency : str
+        Where they were evaluated, ``"wave"`` or ``"encounter"``.
     """
 
     t_ns: int
@@ -170,6 +181,14 @@ class GpsWaveEstimate:
     flags: tuple[str, ...]
     frequency_hz: FloatArray = field(repr=False)
     velocity_spectrum_m2_s2: FloatArray = field(repr=False)
+    # Below: attributes only, never in the message (the default outputs stay byte-identical).
+    surge_spectrum_m2_s2: FloatArray | None = field(default=None, repr=False)
+    sway_spectrum_m2_s2: FloatArray | None = field(default=None, repr=False)
+    cross_spectrum_m2_s2: ComplexArray | None = field(default=None, repr=False)
+    spectra_dof: float = math.nan
+    t_lon_s: float = math.nan
+    t_lat_s: float = math.nan
+    lag_frequency: str = ""
 
     def to_message(self) -> dict[str, Any]:
         """The JSON-ready ``/waves/gps_velocity`` message (non-finite numbers become null)."""

@@ -179,14 +179,10 @@ def test_outrun_following_sea_amplitude_through_the_conjugate_lag() -> None:
     assert _outrun_reading(wave)[0] == pytest.approx(a * factor, rel=0.02)
 
 
-@pytest.mark.xfail(strict=True, reason="fft_part.FftPart._lags divides an outrun bin by "
-                   "conj(F(|w_e|)); the FFT of the hull's real, lagged signal at +|w_e| holds "
-                   "F(|w_e|) itself: the phase error 2 atan(T |w_e| / 2 pi) (117 deg here) "
-                   "turns the vertical velocity's vote around (reported to the lead, issue 19)")
 def test_outrun_direction_decided_by_the_vertical_velocity_with_a_large_lag() -> None:
     """The same outrun wave: with the lag's phase removed as the hull applied it, the vertical
-    velocity decides the 180 deg question (it does for T = 5 s, where the phase error is under
-    90 deg, and fails for T = 20 s)."""
+    velocity decides the 180 deg question (with the conjugate lag it did for T = 5 s, where the
+    phase error is under 90 deg, and failed for T = 20 s)."""
     args, wd, _, _ = _record(_P, 21, 5.0, 0.0, 2, 0.2)
     c = estimate_gps_velocity(*args, params=_P, w_down_m_s=wd).components[0]
     assert c.branch == "outrun" and not c.direction_ambiguous
