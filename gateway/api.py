@@ -6,6 +6,8 @@
 >>> h = rec.arrays("/gyro/heading")               # {'log_time_ns': int64[], 'heading_deg': ...}
 >>> for m in rec.messages("/gps/velocity"): ...   # DecodedMessage objects
 >>> rec.problems()                                # [] or what was skipped in damaged files
+>>> w = rec.waves()       # the three /waves/ topics side by side, each as columns
+>>> s = rec.sea_state()   # the fused sea state with its weights as columns (w_hs_motion_rao, ...)
 
 A decoded topic that is not in the files (a recording made with ``record`` of raw topics only, or
 an imported log) is decoded from ``/raw/<sensor>`` on the fly with the very pipelines replay uses,
@@ -114,6 +116,28 @@ class Recording:
             rows = [(r.log_time_ns, r.publish_time_ns, dict(r.message))
                     for r in self.decode(topic, cfg)]
         return _columns(rows, fields)
+
+    def sea_state(self, cfg: GatewayConfig | None = None) -> dict[str, np.ndarray]:
+        """``/waves/sea_state`` as columns (:meth:`arrays`), its weights flattened: one float
+        column ``w_<figure>_<source>`` per figure (``hs``, ``wp``, ``dir``) and source
+        (``motion_rao``, ``gps_velocity``), 0 where the source did not contribute, and
+        ``n_sources``. A recording made before the topic existed gets it from the raw topics
+        (:meth:`arrays`)."""
+        cols = self.arrays("/waves/sea_state", cfg=cfg)
+        weights = cols.get("weights", np.array([], dtype=object))
+        for fig in ("hs", "wp", "dir"):
+            for src in ("motion_rao", "gps_velocity"):
+                cols[f"w_{fig}_{src}"] = np.array(
+                    [float((w or {}).get(fig, {}).get(src, 0.0)) for w in weights], dtype=float)
+        cols["n_sources"] = np.array([len(s or ()) for s in cols.get("sources", [])], dtype=float)
+        return cols
+
+    def waves(self, cfg: GatewayConfig | None = None) -> dict[str, dict[str, np.ndarray]]:
+        """The three wave topics side by side: ``/waves/motion_rao``, ``/waves/gps_velocity``
+        and ``/waves/sea_state`` (:meth:`sea_state`), each as columns on its own times."""
+        return {"/waves/motion_rao": self.arrays("/waves/motion_rao", cfg=cfg),
+                "/waves/gps_velocity": self.arrays("/waves/gps_velocity", cfg=cfg),
+                "/waves/sea_state": self.sea_state(cfg)}
 
     def decode(self, topic: str, cfg: GatewayConfig | None = None) -> list[Record]:
         """Records of a decoded topic, produced from the raw topics by the replay pipeline."""

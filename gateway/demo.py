@@ -76,6 +76,24 @@ def _current(m: Mapping[str, Any] | None) -> str:
             + ("" if sigma == "-" else f" (±{sigma})"))
 
 
+def _sea_state_line(m: Mapping[str, Any]) -> str:
+    """The fused sea state, right under the two estimators: each figure with its sigma, the
+    weights of the motion RAO (M) and the GPS velocity (G) in its Hs, and what stays ambiguous
+    or disagrees (never shown as settled)."""
+    w = m.get("weights")
+    hs_w = w.get("hs") if isinstance(w, Mapping) else None
+    hs_w = hs_w if isinstance(hs_w, Mapping) else {}
+    flags = m.get("flags")
+    shown = [f for f in flags if isinstance(f, str)] if isinstance(flags, list) else []
+    return (f"sea state:  Hs {_num(m, 'hs_m', '.2f')} ±{_num(m, 'sigma_hs_m', '.2f', ' m')}  "
+            f"Tp {_num(m, 'tp_s', '.1f')} ±{_num(m, 'sigma_tp_s', '.1f', ' s')}  from "
+            f"{_num(m, 'dir_from_deg', '.0f', '°')} ±{_num(m, 'sigma_dir_deg', '.0f', '°')}"
+            f"{'?' if m.get('ambiguous') else ''}  weights M {_num(hs_w, 'motion_rao', '.2f')}"
+            f" | G {_num(hs_w, 'gps_velocity', '.2f')}  "
+            f"{'steady' if m.get('steady') else 'settling'}"
+            + (f"  ({', '.join(shown)})" if shown else ""))
+
+
 def _end(m: Mapping[str, Any]) -> int:
     v = m.get("window_end_ns")
     return v if isinstance(v, int) else 0
@@ -146,6 +164,9 @@ class Latest:
                        f"{_num(mr, 'tp_s', '.1f')} | {_num(dom, 'period_s', '.1f')} s;  from "
                        f"{_num(mr, 'dir_from_deg', '.0f', '°')} | {_dir_from(dom)};  age "
                        f"{_age(now, mr)} | {_age(now, gv)}")
+        ss = g("/waves/sea_state")
+        if ss is not None:
+            out.append(_sea_state_line(ss))
         if mr is None and gv is None:
             out.append("estimators: warming up (an estimate needs several minutes of data; "
                        "`gateway demo --fast` shows converged ones within a minute)")

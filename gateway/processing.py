@@ -61,12 +61,17 @@ class _HeldFeed:
         self.items: list[Any] = []
         self._next_ns: int | None = None  # the first boundary after what was handed over
 
-    def add(self, t_ns: int, item: Any) -> bool:
-        """Hold ``item`` (valid at ``t_ns``); True when the held items are due now."""
+    def add(self, t_ns: int, item: Any, *, drives: bool = True) -> bool:
+        """Hold ``item`` (valid at ``t_ns``); True when the held items are due now. An item
+        that does not ``drive`` the estimator's grid (a speed-log reading beside the
+        velocities) never makes them due: the estimate at a boundary comes with the first
+        driving item at or after it, and would otherwise wait a whole period more."""
         self.items.append(item)
         p = self.period_ns
         if len(self.items) >= self.MAX_HELD:
             due = True
+        elif not drives:
+            return False
         elif p <= 0:
             due = False  # never publishes: nothing waits for these
         else:
@@ -100,6 +105,16 @@ class SyncProcessor(Processor):
     GPS-velocity estimator
     (``cfg.gps_velocity``) runs when the config names a velocity and a heading sensor; it is fed
     the body velocities and the speed log's samples.
+
+    Whenever either estimator runs, ``/waves/sea_state`` fuses their estimates
+    (:class:`~gateway.estimators.sea_state.SeaStateFuser`), one sea state at each estimate's
+    ``window_end_ns``. An estimate is held until every running estimator has been given its
+    inputs up to its time (or none for ``stall_s``) and its due updates have run; the held
+    estimates are then fused in the order of their times. That is decided at events met in
+    the same order live and in replay (an update due, an input in a new cell of a grid the
+    estimates' times lie on) and run in that order, inline or, live, in the next job: the sea
+    state at T rests on the newest estimate of each up to T, and comes among the other records
+    where replay puts it, however live batched the updates.
     """
 
     def __init__(self, cfg: GatewayConfig) -> None:
@@ -141,6 +156,25 @@ class SyncProcessor(Processor):
         # runs synchronisation on the event loop and only those updates on its worker thread.
         self._motion_due = False
         self._gps_due = False
+        # /waves/sea_state: the estimates held until both sources are known up to their time
+        self.sea_state = None
+        self._sea_held: list[tuple[int, int, Any]] = []  # (window_end_ns, source, estimate)
+        # (source, its update is due, the time both estimators are known to) per event, queued
+        # for the next job with defer_heavy
+        self._sea_events: list[tuple[int, bool, float]] = []
+        self._sea_known = -math.inf
+        self._stream_ns: int | None = None  # the newest synchronised output's time
+        self._seen_ns: list[int | None] = [None, None]  # the newest driving input per source
+        periods = [e.publish_period_ns for e in (self.motion_rao, self.gps_velocity)
+                   if e is not None and e.publish_period_ns > 0]
+        if periods:
+            from gateway.estimators.sea_state import SeaStateFuser, SeaStateParams
+
+            self.sea_state = SeaStateFuser(SeaStateParams(motion_overlap=cfg.motion_rao.overlap))
+            self._sea_stall_ns = round(self.sea_state.params.stall_s * 1e9)
+            # an event when an estimator's input enters a new cell of this grid: the estimates'
+            # times (publish boundaries) lie on it
+            self._sea_grid_ns = max(math.gcd(*periods), 1_000_000_000)
 
     def process(self, samples: Sequence[Sample]) -> list[Record]:
         # One sample at a time: what the estimators see after each sample depends only on the
@@ -172,14 +206,19 @@ class SyncProcessor(Processor):
         self._release(force=True)
         recs += self._feed_motion()
         recs += self._feed_gps()
+        self._sea_events = []  # every update ran: what they would release is released now
+        recs += self._emit_sea_states(math.inf)
         return recs
 
     def _derive(self, outs: list[SyncOutput]) -> list[Record]:
         if not outs and not self._logs and not self._pending:
             return []  # nothing to record or to feed the estimators (most frames)
         recs = [_record(o) for o in outs]
+        for o in outs:
+            if self._stream_ns is None or o.t_valid_ns > self._stream_ns:
+                self._stream_ns = o.t_valid_ns
         if self.motion_rao is not None:
-            due = False
+            due = crossed = False
             for o in outs:
                 if isinstance(o, BodyVelocity):
                     self._motion_gate.update(o.t_valid_ns, o.u_m_s, o.v_m_s)
@@ -191,19 +230,23 @@ class SyncProcessor(Processor):
                     self._pending.append((o.t_valid_ns, o.heave_m, o.roll_deg, o.pitch_deg))
                     if self._newest_motion_ns is None or o.t_valid_ns > self._newest_motion_ns:
                         self._newest_motion_ns = o.t_valid_ns
-                elif isinstance(o, MotionRef) and o.heave_m is not None and \
-                        self._motion_gate.open:
-                    # the heading known now, not after later gyro samples arrived
+                elif isinstance(o, MotionRef) and o.heave_m is not None:
                     t = o.t_valid_ns
-                    due |= self._motion_feed.add(t, (t, o.heave_m, o.roll_deg, o.pitch_deg,
-                                                     self.headings.at(t)))
+                    crossed |= self._seen(0, t)  # fed or gated out: it publishes nothing later
+                    if self._motion_gate.open:
+                        # the heading known now, not after later gyro samples arrived
+                        due |= self._motion_feed.add(t, (t, o.heave_m, o.roll_deg, o.pitch_deg,
+                                                         self.headings.at(t)))
             if self._pending:
-                due |= self._release()
+                d, c = self._release()
+                due, crossed = due or d, crossed or c
             if due:
                 if self.defer_heavy:
                     self._motion_due = True
                 else:
                     recs += self._feed_motion()
+            if due or crossed:
+                recs += self._sea_event(0, due)
         if self.gps_velocity is None:
             self._logs = []  # only the GPS-velocity estimator is fed the log's samples
         else:
@@ -211,23 +254,29 @@ class SyncProcessor(Processor):
             feed: list[object] = [*self._logs, *vel]
             feed.sort(key=lambda x: getattr(x, "t_valid_ns", 0))
             self._logs = []
-            due = False
+            due = crossed = False
             for x in feed:
-                due |= self._gps_feed.add(int(getattr(x, "t_valid_ns", 0)), x)
+                t_x = int(getattr(x, "t_valid_ns", 0))
+                drives = isinstance(x, BodyVelocity)
+                due |= self._gps_feed.add(t_x, x, drives=drives)
+                if drives:
+                    crossed |= self._seen(1, t_x)
             if due:
                 if self.defer_heavy:
                     self._gps_due = True
                 else:
                     recs += self._feed_gps()
+            if due or crossed:
+                recs += self._sea_event(1, due)
         return recs
 
-    def _release(self, force: bool = False) -> bool:
+    def _release(self, force: bool = False) -> tuple[bool, bool]:
         """Hand the waiting motion samples whose time every other stream has reached (all of
-        them with ``force``) to the estimator's feed, with their heading and speed; True when
-        the feed is due."""
+        them with ``force``) to the estimator's feed, with their heading and speed; whether
+        the feed is due, and whether a sample entered a new cell of the sea-state grid."""
         sy, pending = self.cfg.sync, self._pending
         newest = self._newest_motion_ns
-        due = False
+        due = crossed = False
         while pending:
             t = pending[0][0]
             if not (force or len(pending) > _MAX_PENDING
@@ -242,7 +291,8 @@ class SyncProcessor(Processor):
             speed, source = self._water_speed(t)
             due |= self._motion_feed.add(t, (t, heave_m, roll_deg, pitch_deg,
                                              self.headings.at(t), speed, source))
-        return due
+            crossed |= self._seen(0, t)
+        return due, crossed
 
     def _water_speed(self, t_ns: int) -> tuple[float, str]:
         """The speed through the water at ``t_ns`` (m/s, NaN unknown) and where it came from."""
@@ -265,7 +315,8 @@ class SyncProcessor(Processor):
         nothing: they are batch-invariant), so they give the same estimates.
         """
         motion, gps = self._motion_due, self._gps_due
-        if not (motion or gps):
+        events, self._sea_events = self._sea_events, []
+        if not (motion or gps or events):
             return None
         self._motion_due = self._gps_due = False
         # The held inputs are taken now, on the caller's thread: the next process() call then
@@ -274,7 +325,20 @@ class SyncProcessor(Processor):
         samples = self._gps_feed.take() if gps else []
 
         def job() -> list[Record]:
-            return self._update_motion(rows) + self._update_gps(samples)
+            # the events in the order process() met them, as replay runs them inline: an
+            # estimator's update at its first due event, then the sea states it allows
+            out: list[Record] = []
+            todo = {0: motion, 1: gps}
+            for source, due, known in events:
+                if due and todo[source]:
+                    out += self._update_motion(rows) if source == 0 else self._update_gps(samples)
+                    todo[source] = False
+                out += self._emit_sea_states(known)
+            if todo[0]:
+                out += self._update_motion(rows)
+            if todo[1]:
+                out += self._update_gps(samples)
+            return out
 
         return job
 
@@ -295,6 +359,7 @@ class SyncProcessor(Processor):
         else:
             v = np.array([r[1:] for r in rows], dtype=np.float64)
             ests = self.motion_rao.update(t, v[:, 0], v[:, 1], v[:, 2], v[:, 3])
+        self._hold_for_sea_state(0, ests)
         return [Record("/waves/motion_rao", "gateway.WavesMotionRao", e.window_end_ns,
                        e.window_end_ns, e.to_message()) for e in ests]
 
@@ -310,8 +375,80 @@ class SyncProcessor(Processor):
         for g in ests:
             if math.isfinite(g.speed_through_water_m_s):
                 self._gps_stw_m_s = g.speed_through_water_m_s
+        self._hold_for_sea_state(1, ests)
         return [Record("/waves/gps_velocity", "gateway.WavesGpsVelocity", g.window_end_ns,
                        g.window_end_ns, g.to_message()) for g in ests]
+
+    def _hold_for_sea_state(self, source: int, ests: Sequence[Any]) -> None:
+        """Hold the estimates of ``source`` (0 motion-RAO, 1 GPS-velocity) for the fuser."""
+        if self.sea_state is not None:
+            self._sea_held += [(int(e.window_end_ns), source, e) for e in ests]
+
+    def _seen(self, source: int, t_ns: int) -> bool:
+        """Note a driving input of ``source`` handed to its feed (or, motion, gated out) at
+        ``t_ns``; True when it enters a new cell of the sea-state grid."""
+        if self.sea_state is None:
+            return False
+        last = self._seen_ns[source]
+        if last is not None and t_ns <= last:
+            return False
+        self._seen_ns[source] = t_ns
+        g = self._sea_grid_ns
+        return last is None or t_ns // g > last // g
+
+    def _sea_event(self, source: int, due: bool) -> list[Record]:
+        """An event of ``source`` (its update due, or an input in a new grid cell): the time
+        up to which both estimators have now published all they will, and the sea states up
+        to it (inline; queued for the next job with :attr:`defer_heavy`).
+
+        An estimate comes out with the first input that reaches its publish boundary, and
+        inputs held short of a boundary publish nothing; so once an estimator's due updates
+        have run (they run before the release, in the order the events came), it has published
+        everything up to its newest input. Under way, a motion sample still waiting for the
+        other streams is not handed over yet. An estimator given nothing for ``stall_s`` of the
+        synchronised stream (its sensor silent) holds nothing back."""
+        if self.sea_state is None:
+            return []
+        stream = -math.inf if self._stream_ns is None else self._stream_ns - self._sea_stall_ns
+        known = math.inf
+        for i, est in enumerate((self.motion_rao, self.gps_velocity)):
+            if est is None or est.publish_period_ns <= 0:
+                continue
+            seen = self._seen_ns[i]
+            w = -math.inf if seen is None else float(seen)
+            if not (i == 0 and self._pending):
+                w = max(w, stream)
+            known = min(known, w)
+        self._sea_known = known = max(self._sea_known, known)
+        if self.defer_heavy:
+            self._sea_events.append((source, due, known))
+            return []
+        return self._emit_sea_states(known)
+
+    def _emit_sea_states(self, known_ns: float) -> list[Record]:
+        """``/waves/sea_state`` for the held estimates ending at or before ``known_ns``, in the
+        order of their times (the estimates of both ending together in one update): each sea
+        state rests on every estimate up to its time, however live or replay batched the
+        estimators' updates."""
+        if self.sea_state is None or not self._sea_held:
+            return []
+        ready = sorted((h for h in self._sea_held if h[0] <= known_ns), key=lambda h: h[:2])
+        if not ready:
+            return []
+        self._sea_held = [h for h in self._sea_held if h[0] > known_ns]
+        recs: list[Record] = []
+        i = 0
+        while i < len(ready):
+            t = ready[i][0]
+            group: dict[int, Any] = {}
+            while i < len(ready) and ready[i][0] == t:
+                group[ready[i][1]] = ready[i][2]
+                i += 1
+            st = self.sea_state.update(motion=group.get(0), gps=group.get(1))
+            if st is not None:
+                recs.append(Record("/waves/sea_state", "gateway.WavesSeaState", t, t,
+                                   st.to_message()))
+        return recs
 
 
 def processors_for(cfg: GatewayConfig) -> Sequence[Processor]:

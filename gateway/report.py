@@ -1,11 +1,12 @@
 """``gateway report FILE.mcap -o report.png``: the paper's Fig. 3 for any recording.
 
 Top row: time series of Hs, Tp and the relative wave direction from ``/waves/motion_rao`` (and
-``/waves/gps_velocity`` when recorded, in the same panels), against the simulator's truth when
+``/waves/gps_velocity`` and the fused ``/waves/sea_state`` when recorded, in the same panels; the
+sea state's Hs with its +-1 sigma band), against the simulator's truth when
 ``/truth/*`` topics are present; steady estimates drawn solid, the others faint. Bottom row: the
 point-wise spectrum at three times (10 %, 50 % and 90 % into the recording, nearest steady
-estimate), with the truth's spectrum when the truth gives the wave systems (Brodtkorb et al.
-2018, Fig. 3).
+estimate), with the sea state's spectrum nearest that time and the truth's spectrum when the truth
+gives the wave systems (Brodtkorb et al. 2018, Fig. 3).
 
 Plotting needs matplotlib, an optional extra (``pip install 'ship-sensor-gateway[report]'``),
 never a dependency of the daemon: it is imported inside :func:`make_report` only, through the
@@ -43,7 +44,8 @@ __all__ = ["ReportError", "ReportStats", "check_report_output", "main_report", "
 PathLike = str | os.PathLike[str]
 
 INSTALL_HINT = "pip install 'ship-sensor-gateway[report]'"
-TOPICS = ("/waves/motion_rao", "/waves/gps_velocity", "/truth/sea", "/truth/vessel")
+TOPICS = ("/waves/motion_rao", "/waves/gps_velocity", "/waves/sea_state", "/truth/sea",
+          "/truth/vessel")
 
 
 class ReportError(GatewayError):
@@ -93,6 +95,7 @@ class _Series:
     steady: list[bool] = field(default_factory=list)
     omega: list[list[float]] = field(default_factory=list)
     spec: list[list[float]] = field(default_factory=list)
+    sigma_hs: list[float] = field(default_factory=list)
 
 
 @dataclass
@@ -114,8 +117,8 @@ def _main_system(systems: Any) -> dict[str, Any] | None:
 
 
 def _read(paths: Sequence[PathLike], num: _Values, damaged: list[str]
-          ) -> tuple[_Series, _Series, _Truth, float]:
-    rao, gps, truth = _Series(), _Series(), _Truth()
+          ) -> tuple[_Series, _Series, _Series, _Truth, float]:
+    rao, gps, fused, truth = _Series(), _Series(), _Series(), _Truth()
     main_index = 0
     t0: float | None = None
     for m in iter_messages(paths, TOPICS, on_truncated=lambda fs: damaged.append(
@@ -130,17 +133,20 @@ def _read(paths: Sequence[PathLike], num: _Values, damaged: list[str]
         if t0 is None:
             t0 = t_abs
         t = t_abs - t0
-        if m.topic == "/waves/motion_rao":
-            rao.t.append(t)
-            rao.hs.append(num(msg.get("hs_m"), "hs_m"))
-            rao.tp.append(num(msg.get("tp_s"), "tp_s"))
-            rao.rel.append(num(msg.get("rel_dir_deg"), "rel_dir_deg"))
-            rao.steady.append(bool(msg.get("steady", False)))
+        if m.topic in ("/waves/motion_rao", "/waves/sea_state"):
+            ser = rao if m.topic == "/waves/motion_rao" else fused
+            ser.t.append(t)
+            ser.hs.append(num(msg.get("hs_m"), "hs_m"))
+            ser.tp.append(num(msg.get("tp_s"), "tp_s"))
+            ser.rel.append(num(msg.get("rel_dir_deg"), "rel_dir_deg"))
+            ser.steady.append(bool(msg.get("steady", False)))
+            ser.sigma_hs.append(num(msg.get("sigma_hs_m"), "sigma_hs_m")
+                                if ser is fused else math.nan)
             w, s = msg.get("omega_rad_s"), msg.get("spectrum_m2_s")
             ok = isinstance(w, list) and isinstance(s, list) and len(w) == len(s)
-            rao.omega.append([num(x, "omega_rad_s") for x in w]
+            ser.omega.append([num(x, "omega_rad_s") for x in w]
                              if ok and isinstance(w, list) else [])
-            rao.spec.append([num(x, "spectrum_m2_s") for x in s]
+            ser.spec.append([num(x, "spectrum_m2_s") for x in s]
                             if ok and isinstance(s, list) else [])
         elif m.topic == "/waves/gps_velocity":
             comps = msg.get("components")
@@ -172,7 +178,7 @@ def _read(paths: Sequence[PathLike], num: _Values, damaged: list[str]
                 v = num(rel, "rel_dir_deg")
             truth.tv.append(t)
             truth.rel.append(v)
-    return rao, gps, truth, (t0 or 0.0)
+    return rao, gps, fused, truth, (t0 or 0.0)
 
 
 def _truth_spectrum(systems: Iterable[dict[str, Any]], omega: np.ndarray) -> np.ndarray | None:
@@ -261,8 +267,8 @@ def make_report(paths: PathLike | Sequence[PathLike], out_png: PathLike,
     Parameters
     ----------
     paths : path or sequence of paths
-        MCAP files holding ``/waves/motion_rao`` (and optionally ``/waves/gps_velocity`` and
-        ``/truth/sea``, ``/truth/vessel``).
+        MCAP files holding ``/waves/motion_rao`` (and optionally ``/waves/gps_velocity``,
+        ``/waves/sea_state`` and ``/truth/sea``, ``/truth/vessel``).
     out_png : path
         The image to write (PNG, or any format its suffix names that matplotlib writes).
     stats : ReportStats, optional
@@ -290,7 +296,7 @@ def make_report(paths: PathLike | Sequence[PathLike], out_png: PathLike,
 
     num = _Values()
     st = ReportStats() if stats is None else stats
-    rao, gps, truth, _t0 = _read(plist, num, st.damaged)
+    rao, gps, fused, truth, _t0 = _read(plist, num, st.damaged)
     st.skipped_values.update(num.bad)
     if not rao.t:
         raise ReportError(f"no /waves/motion_rao messages in {', '.join(map(str, plist))}")
@@ -300,7 +306,7 @@ def make_report(paths: PathLike | Sequence[PathLike], out_png: PathLike,
     axes = fig.subplots(2, 3)
     t = np.asarray(rao.t)
     steady = np.asarray(rao.steady, dtype=bool)
-    blue, green, red = "tab:blue", "tab:green", "tab:red"
+    blue, green, red, purple = "tab:blue", "tab:green", "tab:red", "tab:purple"
 
     def series(ax: Any, s: _Series, values: list[float], color: str, label: str,
                wrap: bool = False) -> None:
@@ -321,6 +327,11 @@ def make_report(paths: PathLike | Sequence[PathLike], out_png: PathLike,
         series(ax, rao, getattr(rao, key), blue, "motion RAO", wrap)
         if gps.t:
             series(ax, gps, getattr(gps, key), green, "GPS velocity", wrap)
+        if fused.t:
+            series(ax, fused, getattr(fused, key), purple, "sea state (fused)", wrap)
+            if key == "hs":
+                h, sg = np.asarray(fused.hs), np.asarray(fused.sigma_hs)
+                ax.fill_between(fused.t, h - sg, h + sg, color=purple, alpha=0.15, lw=0)
         if key == "rel" and truth.tv:
             tv, rel = np.asarray(truth.tv), np.asarray(truth.rel, dtype=np.float64)
             cut = _seam_cuts(rel)
@@ -353,6 +364,12 @@ def make_report(paths: PathLike | Sequence[PathLike], out_png: PathLike,
         i = int(pick_from[np.argmin(np.abs(t[pick_from] - target))])
         w = np.asarray(rao.omega[i])
         ax.plot(w, rao.spec[i], color=blue, lw=1.5, label="estimate")
+        if fused.t:
+            tf = np.asarray(fused.t)
+            j = int(np.argmin(np.abs(tf - t[i])))
+            if fused.omega[j]:
+                ax.plot(fused.omega[j], fused.spec[j], color=purple, lw=1.2,
+                        label="sea state (fused)")
         ts = _truth_spectrum(truth.systems, w) if truth.systems else None
         if ts is not None:
             ax.plot(w, ts, "--", color=red, lw=1.2, label="truth")

@@ -194,6 +194,10 @@ class InspectReport:
 DERIVED_FIELDS: Mapping[str, tuple[str, ...]] = {
     "/waves/motion_rao": ("hs_m", "tp_s", "rel_dir_deg", "dir_from_deg"),
     "/waves/gps_velocity": ("hs_m", "current_speed_m_s", "current_dir_to_deg"),
+    # the fused sea state beside the two: its sigmas and the motion-RAO's weight in its Hs
+    # (a dotted name is a field inside a field)
+    "/waves/sea_state": ("hs_m", "sigma_hs_m", "tp_s", "dir_from_deg", "sigma_dir_deg",
+                         "weights.hs.motion_rao"),
     "/nav/gps_compass_delay": ("delay_s", "sigma_s"),
     "/nav/body_velocity": ("u_m_s", "v_m_s", "sigma_u_m_s", "sigma_v_m_s"),
 }
@@ -201,7 +205,10 @@ DERIVED_FIELDS: Mapping[str, tuple[str, ...]] = {
 
 @dataclass
 class DerivedSummary:
-    """Per field of a derived topic: count, last, median, min, max; for waves: steady count."""
+    """Per field of a derived topic: count, last, median, min, max; for waves: steady count.
+
+    A dotted field name (``weights.hs.motion_rao``) is looked up inside nested objects; the
+    last message holds it under that name too."""
 
     count: int = 0
     steady: int = 0
@@ -214,9 +221,20 @@ class DerivedSummary:
             self.steady += 1
         self.last_message = dict(m)
         for k in fields:
-            v = m.get(k)
+            v = _dotted(m, k) if "." in k else m.get(k)
+            if "." in k:
+                self.last_message[k] = v
             if isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v):
                 self.values.setdefault(k, []).append(float(v))
+
+
+def _dotted(m: Mapping[str, object], name: str) -> object:
+    v: object = m
+    for part in name.split("."):
+        if not isinstance(v, Mapping):
+            return None
+        v = v.get(part)
+    return v
 
 
 class _TopicAcc:

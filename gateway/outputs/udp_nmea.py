@@ -4,7 +4,11 @@ There are no standard sentences for a sea state or for a gateway's health, so th
 proprietary sentences with the manufacturer code ``GW`` (documented in the README):
 
 - ``$PGWWV,<src>,<hs_m>,<tp_s>,<dir_from_deg>,<rel_dir_deg>,<A|V>`` a wave estimate, ``src`` = ``M``
-  (motion RAO) or ``G`` (GPS velocity); ``A`` = steady, ``V`` = not yet;
+  (motion RAO), ``G`` (GPS velocity) or ``F`` (the fused sea state, ``/waves/sea_state``); ``A`` =
+  steady, ``V`` = not yet;
+- ``$PGWWS,<sigma_hs_m>,<sigma_tp_s>,<sigma_dir_deg>,<w_motion>,<w_gps>,<A|V>`` after each ``F``
+  sentence: its sigmas, the weights of the motion-RAO and GPS-velocity estimates in its Hs, and
+  ``V`` while something stays ambiguous (``flags``), ``A`` otherwise;
 - ``$PGWCU,<speed_m_s>,<dir_to_deg>`` the current over ground (GPS-velocity estimator);
 - ``$PGWST,<sensor>,<A|V>,<frames>,<errors>,<age_s>`` one per sensor from ``/gateway/status``
   (``A`` connected and not silent).
@@ -38,17 +42,30 @@ def _f(v: object, fmt: str) -> str:
     return format(v, fmt) if isinstance(v, int | float) and not isinstance(v, bool) else ""
 
 
+#: The wave topics sent as ``PGWWV`` and their source letter
+_WAVE_SOURCES = {"/waves/motion_rao": "M", "/waves/gps_velocity": "G", "/waves/sea_state": "F"}
+
+
 def sentences_for(r: Record) -> list[str]:
     """The sentence bodies (between ``$`` and ``*``) a record is sent as; [] if none."""
     m = r.message
-    if r.topic == "/waves/motion_rao" or r.topic == "/waves/gps_velocity":
-        src = "M" if r.topic == "/waves/motion_rao" else "G"
+    if r.topic in _WAVE_SOURCES:
+        src = _WAVE_SOURCES[r.topic]
         out = [f"PGWWV,{src},{_f(m.get('hs_m'), '.2f')},{_f(m.get('tp_s'), '.1f')},"
                f"{_f(m.get('dir_from_deg'), '.1f')},{_f(m.get('rel_dir_deg'), '.1f')},"
                f"{'A' if m.get('steady', True) else 'V'}"]
         if src == "G" and "current_speed_m_s" in m:
             out.append(f"PGWCU,{_f(m.get('current_speed_m_s'), '.3f')},"
                        f"{_f(m.get('current_dir_to_deg'), '.1f')}")
+        if src == "F":
+            w = m.get("weights")
+            hs_w = w.get("hs") if isinstance(w, Mapping) else None
+            hs_w = hs_w if isinstance(hs_w, Mapping) else {}
+            out.append(f"PGWWS,{_f(m.get('sigma_hs_m'), '.2f')},{_f(m.get('sigma_tp_s'), '.1f')},"
+                       f"{_f(m.get('sigma_dir_deg'), '.1f')},"
+                       f"{_f(hs_w.get('motion_rao', 0.0), '.2f')},"
+                       f"{_f(hs_w.get('gps_velocity', 0.0), '.2f')},"
+                       f"{'V' if m.get('ambiguous') else 'A'}")
         return out
     if r.topic == "/gateway/status":
         sensors = m.get("sensors")

@@ -348,6 +348,44 @@ def _derived() -> dict[str, dict[str, Any]]:
              "steady": b, "flags": {"type": "array", "items": st},
              "window_start_ns": {"type": "integer"}, "window_end_ns": {"type": "integer"}},
             ("current_speed_m_s", "current_dir_to_deg", "hs_m", "components")),
+        "gateway.WavesSeaState": _flat(
+            "gateway.WavesSeaState",
+            "One sea state from both wave estimators: Hs, Tp, wp and the directions (beta: 180 "
+            "head sea, positive from port), each with its sigma, the inverse-variance weights of "
+            "the motion-RAO and GPS-velocity estimates per figure, the spectrum, and what stays "
+            "ambiguous",
+            {k: n for k in ("hs_m", "sigma_hs_m", "tp_s", "sigma_tp_s", "wp_rad_s",
+                            "sigma_wp_rad_s", "rel_dir_deg", "dir_to_deg", "dir_from_deg",
+                            "sigma_dir_deg", "heading_deg")}
+            | {"omega_rad_s": {"type": "array", "items": {"type": "number"}},
+               "spectrum_m2_s": {"type": "array", "items": n},
+               "spectrum_source": {"type": "string", "enum": ["motion_rao", "jonswap", ""]},
+               "sources": {"type": "array", "items": {
+                   "type": "string", "enum": ["motion_rao", "gps_velocity"]}},
+               "weights": {"type": "object", "properties": {
+                   k: {"type": "object", "additionalProperties": {
+                       "type": "number", "minimum": 0, "maximum": 1}}
+                   for k in ("hs", "wp", "dir")}, "required": ["hs", "wp", "dir"]},
+               "inputs": {"type": "object", "additionalProperties": {
+                   "type": "object", "properties": {
+                       **{k: n for k in ("hs_m", "sigma_hs_m", "tp_s", "wp_rad_s",
+                                         "sigma_wp_rad_s", "dir_from_deg", "sigma_dir_deg")},
+                       "dir_ambiguous": b, "steady": b,
+                       "window_end_ns": {"type": "integer"}},
+                   "required": ["hs_m", "sigma_hs_m", "window_end_ns"]}},
+               "steady": b, "ambiguous": b,
+               "flags": {"type": "array", "items": st},
+               "resolved": {"type": "array", "items": st},
+               "alternatives": {"type": "array", "items": {
+                   "type": "object", "properties": {
+                       "kind": st, "branch": st,
+                       **{k: n for k in ("period_s", "amplitude_m", "rel_dir_deg",
+                                         "dir_from_deg")}},
+                   "required": ["kind", "period_s", "rel_dir_deg", "dir_from_deg"]}},
+               "window_start_ns": {"type": "integer"}, "window_end_ns": {"type": "integer"},
+               "gps_component": {"type": "integer", "minimum": -1}},
+            ("hs_m", "sigma_hs_m", "tp_s", "rel_dir_deg", "dir_from_deg", "sources", "weights",
+             "steady", "window_end_ns")),
         "gateway.TimeOffset": _flat(
             "gateway.TimeOffset", "Host UTC minus GPS time (as gpsd's TOFF), robustly tracked",
             {"offset_s": n, "jitter_s": n, "status": st, "verdict": st, "raw_offset_s": n,

@@ -119,9 +119,12 @@ class GpsVelocityEstimator:
     ``F = 1 / sqrt(1 + (T w / 2 pi)^2)`` is the magnitude of a first-order lag with time constant
     ``T / 2 pi``; its phase ``-atan(T w / 2 pi)`` is applied too (it matters for the direction when
     ``T_lon != T_lat`` and for the vertical-velocity test). ``lag_frequency`` chooses where the lag
-    is evaluated: at the wave frequency (``"wave"``, default, as :mod:`gateway.sim.vessel` models
-    the wave-induced surge and sway, with ``T = 2 pi tau``) or at the encounter frequency
-    (``"encounter"``: a lag driven at the frequency the hull meets the wave).
+    is evaluated: at the encounter frequency (``"encounter"``, default: eq. 7 as written, a lag
+    driven at the frequency the hull meets the wave, as :mod:`gateway.sim.vessel` models a hull
+    with its own surge and sway time constants, ``T = 2 pi tau``) or at the wave frequency
+    (``"wave"``: the simulator's vessel without them). ``T_lon``, ``T_lat`` are the vessel's
+    (``vessel.t_lon``, ``vessel.t_lat``); :meth:`set_lags` changes them from the next estimate
+    (``"auto"``: from :class:`gateway.estimators.lag_calibration.LagCalibrator`).
 
     **Accuracy (eqs. 10-13)**
 

@@ -127,7 +127,7 @@ def test_clients_receive_what_the_estimators_produced(tmp_path: Path) -> None:
 
     lines = asyncio.run(main())
     topics = {ln["topic"] for ln in lines}
-    assert topics == {"/waves/motion_rao", "/waves/gps_velocity"}, topics
+    assert topics == {"/waves/motion_rao", "/waves/gps_velocity", "/waves/sea_state"}, topics
     steady = [ln["message"] for ln in lines
               if ln["topic"] == "/waves/motion_rao" and ln["message"]["steady"]]
     # delivery, not accuracy (that is the estimators' tests): steady estimates with their values
@@ -140,4 +140,6 @@ def test_clients_receive_what_the_estimators_produced(tmp_path: Path) -> None:
     rx.close()
     assert any(d.startswith(f"$PGWWV,M,{hs:.2f},".encode()) for d in got)
     assert any(d.startswith(b"$PGWWV,G,") for d in got)
+    assert any(d.startswith(b"$PGWWV,F,") for d in got)
+    assert any(d.startswith(b"$PGWWS,") for d in got)
     assert any(d.startswith(b"$PGWCU,") for d in got)

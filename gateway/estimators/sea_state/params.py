@@ -1,0 +1,90 @@
+"""The settings of the sea-state fusion, :class:`SeaStateParams`.
+
+Standard library only, as the other estimators' parameters: a future ``[sea_state]`` config
+table can be built from these fields and their defaults without loading NumPy.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class SeaStateParams:
+    """Settings of :class:`~gateway.estimators.sea_state.SeaStateFuser`.
+
+    Parameters
+    ----------
+    max_age_s : float
+        A source's newest estimate older than this (its ``window_end_ns`` against the newest of
+        either source) drops out of the fusion.
+    stall_s : float
+        The processing chain publishes the sea state at time T once each running estimator has
+        been given its inputs up to T (then it has published all it will up to T), or none for
+        this long of the synchronised data stream (its sensor silent): longer than a motion
+        sample waits under way for the other streams (10 s).
+    motion_overlap : float
+        Segment overlap of the motion-RAO estimator's Welch segments (its ``overlap``), for the
+        degrees of freedom of its spectrum.
+    hs_sigma_floor_m : float
+        Smallest Hs sigma a source is given (a sigma of zero would take all the weight).
+    wp_sigma_floor_rad_s : float
+        Smallest peak-frequency sigma a source is given.
+    dir_sigma_floor_deg : float
+        Smallest direction sigma a source is given (heading and model errors the sampling
+        variance leaves out).
+    dir_sigma_max_deg : float
+        A direction sigma is capped here (a direction with no information).
+    resolve_max_deg : float
+        An ambiguous GPS direction is resolved by the motion-RAO direction only when the chosen
+        reading is within this of it.
+    disagree_sigmas : float
+        Two sources further apart than this many combined sigmas are flagged (``hs_disagree``,
+        ``wp_disagree``, ``dir_disagree``); they are still fused.
+    lag_sigma_rel : float
+        Relative standard deviation of the hull's lags T_lon, T_lat of Arai et al.'s eq. 7 the
+        GPS-velocity estimate was made with (a user's figure for a hull's surge and sway time
+        constants): its part of the GPS-velocity Hs sigma.
+    gamma : float
+        JONSWAP peak enhancement of the spectrum given when only the GPS-velocity estimate
+        (which has no elevation spectrum) contributes.
+    omega_min_rad_s, omega_max_rad_s : float
+        The frequency band of that spectrum.
+    n_omega : int
+        Its points.
+    """
+
+    max_age_s: float = 60.0
+    stall_s: float = 15.0
+    motion_overlap: float = 0.75
+    hs_sigma_floor_m: float = 0.01
+    wp_sigma_floor_rad_s: float = 0.001
+    dir_sigma_floor_deg: float = 2.0
+    dir_sigma_max_deg: float = 90.0
+    resolve_max_deg: float = 90.0
+    disagree_sigmas: float = 3.0
+    lag_sigma_rel: float = 0.3
+    gamma: float = 3.3
+    omega_min_rad_s: float = 0.2
+    omega_max_rad_s: float = 2.5
+    n_omega: int = 116
+
+    def __post_init__(self) -> None:
+        for name in ("max_age_s", "stall_s", "hs_sigma_floor_m", "wp_sigma_floor_rad_s",
+                     "dir_sigma_floor_deg", "dir_sigma_max_deg", "resolve_max_deg",
+                     "disagree_sigmas", "omega_min_rad_s"):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and not math.isnan(v) and v > 0):
+                raise ValueError(f"{name} must be a number > 0")
+        if not (0.0 <= self.lag_sigma_rel < math.inf):
+            raise ValueError("lag_sigma_rel must be a number >= 0")
+        if not 0.0 <= self.motion_overlap < 1.0:
+            raise ValueError("motion_overlap must be in [0, 1)")
+        if not self.gamma >= 1.0:
+            raise ValueError("gamma must be >= 1")
+        if not (math.isfinite(self.omega_max_rad_s)
+                and self.omega_max_rad_s > self.omega_min_rad_s):
+            raise ValueError("omega_max_rad_s must be finite and > omega_min_rad_s")
+        if not self.n_omega >= 2:
+            raise ValueError("n_omega must be >= 2")
