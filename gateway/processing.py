@@ -167,14 +167,25 @@ class SyncProcessor(Processor):
         self._seen_ns: list[int | None] = [None, None]  # the newest driving input per source
         periods = [e.publish_period_ns for e in (self.motion_rao, self.gps_velocity)
                    if e is not None and e.publish_period_ns > 0]
-        if periods:
-            from gateway.estimators.sea_state import SeaStateFuser, SeaStateParams
+        if periods and cfg.sea_state is not None:  # None: [sea_state] enabled = false
+            from gateway.estimators.sea_state import SeaStateFuser
 
-            self.sea_state = SeaStateFuser(SeaStateParams(motion_overlap=cfg.motion_rao.overlap))
+            # motion_overlap is no [sea_state] key: the motion-RAO estimator's own overlap
+            self.sea_state = SeaStateFuser(
+                replace(cfg.sea_state, motion_overlap=cfg.motion_rao.overlap))
             self._sea_stall_ns = round(self.sea_state.params.stall_s * 1e9)
             # an event when an estimator's input enters a new cell of this grid: the estimates'
             # times (publish boundaries) lie on it
             self._sea_grid_ns = max(math.gcd(*periods), 1_000_000_000)
+        # The hull's lags (eq. 7) calibrated against the motion-RAO spectrum, fed the estimates
+        # in the fuser's order (the same live and in replay); applied where the vessel says
+        # "auto", published always (/waves/lag_calibration)
+        self.lag_cal = None
+        if self.motion_rao is not None and self.gps_velocity is not None and \
+                self.sea_state is not None:
+            from gateway.estimators.lag_calibration import LagCalibrator
+
+            self.lag_cal = LagCalibrator(self.gps_velocity.params)
 
     def process(self, samples: Sequence[Sample]) -> list[Record]:
         # One sample at a time: what the estimators see after each sample depends only on the
@@ -448,7 +459,32 @@ class SyncProcessor(Processor):
             if st is not None:
                 recs.append(Record("/waves/sea_state", "gateway.WavesSeaState", t, t,
                                    st.to_message()))
+            if self.lag_cal is not None:
+                recs += self._calibrate(t, group.get(0), group.get(1))
         return recs
+
+    def _calibrate(self, t_ns: int, motion: Any, gps: Any) -> list[Record]:
+        """Feed the lag calibrator the estimates ending at ``t_ns``; with a new calibration,
+        apply it where ``vessel.t_lon``/``t_lat`` say "auto" (from the GPS estimator's next
+        estimate on) and publish it."""
+        cal, est = self.lag_cal, self.gps_velocity
+        assert cal is not None and est is not None
+        if motion is not None:
+            cal.update(motion=motion)
+        r = cal.update(gps=gps) if gps is not None else None
+        if r is None:
+            return []
+        v = self.cfg.vessel
+        applied = r.valid and (v.t_lon_auto or v.t_lat_auto)
+        if applied:
+            p = est.params
+            est.set_lags(r.t_lon_s if v.t_lon_auto else p.t_lon_s,
+                         r.t_lat_s if v.t_lat_auto else p.t_lat_s)
+        msg = r.to_message()
+        msg.update(applied=applied, t_lon_auto=v.t_lon_auto, t_lat_auto=v.t_lat_auto,
+                   t_lon_used_s=est.params.t_lon_s, t_lat_used_s=est.params.t_lat_s,
+                   window_end_ns=int(gps.window_end_ns))
+        return [Record("/waves/lag_calibration", "gateway.LagCalibration", t_ns, t_ns, msg)]
 
 
 def processors_for(cfg: GatewayConfig) -> Sequence[Processor]:

@@ -1,9 +1,10 @@
 """What ``gateway check-config`` prints of a config it accepts: the vessel, each sensor with its
-topics, the synchronisation, the recorder, and the estimators' parameters a config sets."""
+topics, the synchronisation, the recorder, and the estimators' and the sea-state fusion's
+parameters a config sets."""
 
 from __future__ import annotations
 
-from gateway.config.keys import GPS_VELOCITY, MOTION_RAO, Key
+from gateway.config.keys import GPS_VELOCITY, MOTION_RAO, SEA_STATE, Key
 from gateway.config.model import GatewayConfig, VesselConfig
 from gateway.tomlcheck import number
 
@@ -61,8 +62,9 @@ def describe(cfg: GatewayConfig) -> str:
     -------
     str
         Some lines, without a final newline; the hull's lags under the vessel (always: the
-        GPS-velocity estimator's amplitudes scale with them), ``[motion_rao]`` and
-        ``[gps_velocity]`` only when the config sets another parameter of theirs.
+        GPS-velocity estimator's amplitudes scale with them), ``[motion_rao]``,
+        ``[gps_velocity]`` and ``[sea_state]`` only when the config sets another parameter of
+        theirs (``sea_state: off`` for ``enabled = false``).
     """
     lines = [f"config {cfg.path}: OK", f"vessel: {cfg.vessel.name}"
              + (f" (RAO {cfg.vessel.rao}{_rao_source(cfg.vessel)})" if cfg.vessel.rao
@@ -88,4 +90,10 @@ def describe(cfg: GatewayConfig) -> str:
         changed = _set_keys(params, keys, elsewhere)
         if changed:
             lines.append(f"{name}: {changed}")
+    if cfg.sea_state is None:
+        lines.append("sea_state: off (no /waves/sea_state)")
+    else:
+        changed = _set_keys(cfg.sea_state, tuple(k for k in SEA_STATE if k.field is not None))
+        if changed:
+            lines.append(f"sea_state: {changed}")
     return "\n".join(lines)

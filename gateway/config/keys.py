@@ -4,11 +4,12 @@ The parser (:mod:`gateway.config.parse`) reads every key through its row here, `
 check-config`` describes the estimators' tables from it, and the README's table of the keys this
 version adds is rendered from it (:func:`readme_table`; ``tests/gateway/test_config_keys.py``
 keeps the README equal to it). Defaults are not written here: a row with a ``field`` takes the
-default of that field of its dataclass (:mod:`gateway.config.model`); the rows of ``[motion_rao]``
-and ``[gps_velocity]`` are made from the fields of :class:`MotionRaoParams` and
-:class:`GpsVelocityParams` (key = field name without its unit suffix, meaning = the first
-sentence of the field's docstring entry), so that a parameter an estimator gains is a config key
-at once. :data:`NUMBERS` is the range of every number outside the estimators' tables.
+default of that field of its dataclass (:mod:`gateway.config.model`); the rows of ``[motion_rao]``,
+``[gps_velocity]`` and ``[sea_state]`` are made from the fields of :class:`MotionRaoParams`,
+:class:`GpsVelocityParams` and :class:`SeaStateParams` (key = field name without its unit
+suffix, meaning = the first sentence of the field's docstring entry), so that a parameter an
+estimator gains is a config key at once. :data:`NUMBERS` is the range of every number outside
+the estimators' tables.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from gateway.config.model import (
     GpsVelocityParams,
     MotionRaoParams,
     RecordConfig,
+    SeaStateParams,
     StatusConfig,
     SyncConfig,
     VesselConfig,
@@ -451,10 +453,46 @@ MOTION_RAO: tuple[Key, ...] = _param_keys("motion_rao", MotionRaoParams, _MOTION
 GPS_VELOCITY: tuple[Key, ...] = _param_keys("gps_velocity", GpsVelocityParams,
                                             _GPS_VELOCITY_BOUNDS)
 
+#: The range of each ``SeaStateParams`` field a user sets: a source held for at most a week, a
+#: stall of at most an hour (the estimates held meanwhile are memory), sigma floors and caps
+#: within what a figure can be (a direction sigma of more than 180 deg says nothing more), a
+#: JONSWAP gamma of 1 (Pierson-Moskowitz) to 20 on at most 4096 points. What the fields say
+#: about each other (a band with omega_max above omega_min, a direction floor below its cap)
+#: the Params class checks.
+_SEA_STATE_BOUNDS: Mapping[str, _Limit] = {
+    "max_age_s": Bound(0.0, 604_800.0, "s", lo_open=True),
+    "stall_s": Bound(1.0, 3600.0, "s"),
+    "hs_sigma_floor_m": Bound(0.0, 10.0, "m", lo_open=True),
+    "wp_sigma_floor_rad_s": Bound(0.0, 1.0, "rad/s", lo_open=True),
+    "dir_sigma_floor_deg": Bound(0.0, 180.0, "deg", lo_open=True),
+    "dir_sigma_max_deg": Bound(0.0, 180.0, "deg", lo_open=True),
+    "resolve_max_deg": Bound(0.0, 180.0, "deg", lo_open=True),
+    "disagree_sigmas": Bound(0.0, 100.0, lo_open=True),
+    "lag_sigma_rel": Bound(0.0, 10.0),
+    "gamma": Bound(1.0, 20.0),
+    "omega_min_rad_s": Bound(0.01, 10.0, "rad/s"),
+    "omega_max_rad_s": Bound(0.01, 20.0, "rad/s"),
+    "n_omega": Bound(2, 4096),
+}
+
+#: ``SeaStateParams`` fields that are not keys: derived from another table where the processing
+#: builds the fuser (``motion_overlap`` is ``motion_rao.overlap``, :mod:`gateway.processing`).
+SEA_STATE_DERIVED = frozenset({"motion_overlap"})
+
+#: ``[sea_state]``: ``enabled`` (the config's own, no Params field), then one row per user field
+#: of :class:`SeaStateParams`.
+SEA_STATE: tuple[Key, ...] = (
+    Key("sea_state", "enabled", bool, True, check=_boolean,
+        doc="false: no `/waves/sea_state` (each estimator still publishes its own topic), nor "
+        "the lag calibration run on the fused estimates (`/waves/lag_calibration`; an error with "
+        '`vessel.t_lon` or `t_lat` = `"auto"`); the other keys are still checked'),
+    *(k for k in _param_keys("sea_state", SeaStateParams, _SEA_STATE_BOUNDS)
+      if k.field not in SEA_STATE_DERIVED))
+
 #: Every key, section by section, in the order the README and ``docs/interfaces.md`` list them.
 KEYS: tuple[Key, ...] = (VESSEL + SENSORS + SYNC + RECORD + STATUS
                          + tuple(k for rows in OUTPUTS.values() for k in rows)
-                         + MOTION_RAO + GPS_VELOCITY)
+                         + MOTION_RAO + GPS_VELOCITY + SEA_STATE)
 
 #: Every number a config can hold outside the estimators' tables, with its physical range and
 #: unit. Generous for any ship, tight enough that what passes here runs: a latency of 1e10 s would
@@ -463,7 +501,7 @@ KEYS: tuple[Key, ...] = (VESSEL + SENSORS + SYNC + RECORD + STATUS
 #: are :data:`~gateway.config.net.BAUDRATES`.
 NUMBERS: Mapping[str, Bound] = {
     k.dotted: k.bound for k in KEYS
-    if k.bound is not None and k.section not in ("motion_rao", "gps_velocity")}
+    if k.bound is not None and k.section not in ("motion_rao", "gps_velocity", "sea_state")}
 
 
 def section(name: str) -> Mapping[str, Key]:
@@ -513,7 +551,8 @@ def range_text(k: Key) -> str:
 
 
 def docs_table(name: str) -> str:
-    """The table of one estimator section in ``docs/interfaces.md``, rendered from :data:`KEYS`."""
+    """The table of one estimator section (or ``sea_state``) in ``docs/interfaces.md``,
+    rendered from :data:`KEYS`."""
     kinds = {float: "number", int: "integer", str: "string", bool: "bool"}
     lines = ["| key | type | default | range | meaning |", "|---|---|---|---|---|"]
     for k in KEYS:

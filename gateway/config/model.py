@@ -13,12 +13,13 @@ from typing import TYPE_CHECKING
 
 from gateway.estimators.gps_velocity.params import GpsVelocityParams
 from gateway.estimators.motion_rao.params import MotionRaoParams
+from gateway.estimators.sea_state.params import SeaStateParams
 
 if TYPE_CHECKING:
     from gateway.rao import RaoSpeeds, RaoTable
 
 __all__ = ["GatewayConfig", "GpsVelocityParams", "MotionRaoParams", "OutputConfig", "RecordConfig",
-           "SensorConfig", "StatusConfig", "SyncConfig", "VesselConfig"]
+           "SeaStateParams", "SensorConfig", "StatusConfig", "SyncConfig", "VesselConfig"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -125,6 +126,9 @@ class GatewayConfig:
     outputs: tuple[OutputConfig, ...] = ()
     motion_rao: MotionRaoParams = field(default_factory=MotionRaoParams)
     gps_velocity: GpsVelocityParams = field(default_factory=GpsVelocityParams)
+    # ``[sea_state]``; None: ``enabled = false`` (no /waves/sea_state). Its ``motion_overlap`` is
+    # the field's default here: the processing sets it from ``motion_rao.overlap``
+    sea_state: SeaStateParams | None = field(default_factory=SeaStateParams)
 
     def sensor(self, name: str) -> SensorConfig:
         for s in self.sensors:

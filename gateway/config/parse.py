@@ -24,6 +24,7 @@ from gateway.config.keys import (
     GPS_VELOCITY,
     MOTION_RAO,
     OUTPUTS,
+    SEA_STATE,
     SENSORS,
     TRANSPORT_OF_DRIVER,
     Key,
@@ -35,6 +36,7 @@ from gateway.config.model import (
     MotionRaoParams,
     OutputConfig,
     RecordConfig,
+    SeaStateParams,
     SensorConfig,
     StatusConfig,
     SyncConfig,
@@ -55,7 +57,7 @@ _SYNC = section("sync")
 _RECORD = section("record")
 _STATUS = section("status")
 _TOP_LEVEL = {"vessel", "sensors", "sync", "record", "status", "outputs", "motion_rao",
-              "gps_velocity"}
+              "gps_velocity", "sea_state"}
 
 
 def _get(c: Checker, raw: Mapping[str, object], where: str, k: Key) -> Any:
@@ -198,7 +200,7 @@ def _readable_file(c: Checker, key: str, p: Path) -> Path:
     return p
 
 
-_P = TypeVar("_P", MotionRaoParams, GpsVelocityParams)
+_P = TypeVar("_P", MotionRaoParams, GpsVelocityParams, SeaStateParams)
 
 
 def _params(c: Checker, raw: Mapping[str, object], name: str, keys: tuple[Key, ...],
@@ -268,6 +270,21 @@ def _gps_velocity(c: Checker, raw: Mapping[str, object], v: Mapping[str, object]
         else:
             given[fld] = float(val)
     return _params(c, raw, "gps_velocity", GPS_VELOCITY, GpsVelocityParams, given)
+
+
+def _sea_state(c: Checker, raw: Mapping[str, object]) -> SeaStateParams | None:
+    """``[sea_state]``: the fusion's parameters, every key checked (also with ``enabled =
+    false``, so that a config switched back on is one the gateway still takes), None when
+    ``enabled = false``. ``motion_overlap`` is no key: the processing sets it from
+    ``motion_rao.overlap`` where it builds the fuser."""
+    t = c.table(raw.get("sea_state", {}), "sea_state")
+    c.unknown(t, "sea_state", {k.name for k in SEA_STATE})
+    enabled_key, *rows = SEA_STATE
+    enabled = _get(c, t, "sea_state", enabled_key)
+    fields = {k.name for k in rows}
+    params = _params(c, {"sea_state": {n: v for n, v in t.items() if n in fields}},
+                     "sea_state", tuple(rows), SeaStateParams)
+    return params if enabled else None
 
 
 def parse_config(text: str, path: str = "<string>", base: Path | None = None, *,
@@ -390,6 +407,13 @@ def parse_config(text: str, path: str = "<string>", base: Path | None = None, *,
         table, speeds = _check_rao(c, vessel, motion_rao if sync.motion is not None else None)
         vessel = replace(vessel, rao_table=table, rao_speeds=speeds)
 
+    sea_state = _sea_state(c, raw)
+    auto = [k for k in _LAGS if lags[k] == "auto"]
+    if sea_state is None and auto:
+        # the processing calibrates the lags on the estimates in the fuser's order: no fuser,
+        # no calibration, and "auto" would silently stay at its starting value
+        raise c.fail("sea_state.enabled", f'false stops the lag calibration vessel.{auto[0]} = '
+                     '"auto" needs; set the lags in seconds or enable the sea state')
     record = _record(c, c.table(raw.get("record", {}), "record"), base)
 
     st = c.table(raw.get("status", {}), "status")
@@ -402,7 +426,7 @@ def parse_config(text: str, path: str = "<string>", base: Path | None = None, *,
     outputs = tuple(_output(c, o, i, devices) for i, o in enumerate(outs_raw))
     return GatewayConfig(path=path, text=text, vessel=vessel, sensors=sensors, sync=sync,
                          record=record, status=status, outputs=outputs, motion_rao=motion_rao,
-                         gps_velocity=gps_velocity)
+                         gps_velocity=gps_velocity, sea_state=sea_state)
 
 
 def _record(c: Checker, r: dict[str, Any], base: Path) -> RecordConfig:

@@ -386,6 +386,19 @@ def _derived() -> dict[str, dict[str, Any]]:
                "gps_component": {"type": "integer", "minimum": -1}},
             ("hs_m", "sigma_hs_m", "tp_s", "rel_dir_deg", "dir_from_deg", "sources", "weights",
              "steady", "window_end_ns")),
+        "gateway.LagCalibration": _flat(
+            "gateway.LagCalibration",
+            "The hull's surge and sway lags of Arai et al. eq. 7 (T_lon, T_lat, s) calibrated "
+            "against the motion-RAO spectrum, with their sigmas, and the lags the GPS-velocity "
+            "estimator uses (applied where the vessel's t_lon/t_lat say \"auto\")",
+            {k: n for k in ("t_lon_s", "t_lat_s", "sigma_t_lon_s", "sigma_t_lat_s",
+                            "t_common_s", "sigma_t_common_s", "weight", "dispersion",
+                            "t_lon_used_s", "t_lat_used_s")}
+            | {"split": b, "valid": b, "applied": b, "t_lon_auto": b, "t_lat_auto": b,
+               "n_windows": {"type": "integer"}, "flags": {"type": "array", "items": st},
+               "window_end_ns": {"type": "integer"}},
+            ("t_lon_s", "t_lat_s", "valid", "applied", "t_lon_used_s", "t_lat_used_s",
+             "window_end_ns")),
         "gateway.TimeOffset": _flat(
             "gateway.TimeOffset", "Host UTC minus GPS time (as gpsd's TOFF), robustly tracked",
             {"offset_s": n, "jitter_s": n, "status": st, "verdict": st, "raw_offset_s": n,

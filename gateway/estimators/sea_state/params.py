@@ -1,7 +1,8 @@
 """The settings of the sea-state fusion, :class:`SeaStateParams`.
 
-Standard library only, as the other estimators' parameters: a future ``[sea_state]`` config
-table can be built from these fields and their defaults without loading NumPy.
+Standard library only, as the other estimators' parameters: the ``[sea_state]`` config table
+is built from these fields and their defaults (:mod:`gateway.config.keys`, a key per field but
+``motion_overlap``) without loading NumPy.
 """
 
 from __future__ import annotations
@@ -20,13 +21,16 @@ class SeaStateParams:
         A source's newest estimate older than this (its ``window_end_ns`` against the newest of
         either source) drops out of the fusion.
     stall_s : float
-        The processing chain publishes the sea state at time T once each running estimator has
-        been given its inputs up to T (then it has published all it will up to T), or none for
-        this long of the synchronised data stream (its sensor silent): longer than a motion
-        sample waits under way for the other streams (10 s).
+        An estimator given no input for this long of the synchronised data stream (its sensor
+        silent) no longer holds the sea state back. Otherwise the processing chain publishes
+        the sea state at time T once each running estimator has been given its inputs up to T
+        (then it has published all it will up to T). Longer than a motion sample waits under
+        way for the other streams (10 s) and than an estimator's input interval (else that
+        source misses sea states it would have joined).
     motion_overlap : float
         Segment overlap of the motion-RAO estimator's Welch segments (its ``overlap``), for the
-        degrees of freedom of its spectrum.
+        degrees of freedom of its spectrum. No config key: the processing sets it from
+        ``motion_rao.overlap``.
     hs_sigma_floor_m : float
         Smallest Hs sigma a source is given (a sigma of zero would take all the weight).
     wp_sigma_floor_rad_s : float
@@ -35,7 +39,8 @@ class SeaStateParams:
         Smallest direction sigma a source is given (heading and model errors the sampling
         variance leaves out).
     dir_sigma_max_deg : float
-        A direction sigma is capped here (a direction with no information).
+        A direction sigma is capped here (a direction with no information); not below
+        ``dir_sigma_floor_deg``.
     resolve_max_deg : float
         An ambiguous GPS direction is resolved by the motion-RAO direction only when the chosen
         reading is within this of it.
@@ -50,9 +55,10 @@ class SeaStateParams:
         JONSWAP peak enhancement of the spectrum given when only the GPS-velocity estimate
         (which has no elevation spectrum) contributes.
     omega_min_rad_s, omega_max_rad_s : float
-        The frequency band of that spectrum.
+        The frequency band of the JONSWAP spectrum given when only the GPS-velocity estimate
+        contributes.
     n_omega : int
-        Its points.
+        Points of that JONSWAP spectrum, evenly spaced over its band.
     """
 
     max_age_s: float = 60.0
@@ -81,6 +87,9 @@ class SeaStateParams:
             raise ValueError("lag_sigma_rel must be a number >= 0")
         if not 0.0 <= self.motion_overlap < 1.0:
             raise ValueError("motion_overlap must be in [0, 1)")
+        if not self.dir_sigma_max_deg >= self.dir_sigma_floor_deg:
+            # a cap below the floor: _clamp would give every direction the cap, silently
+            raise ValueError("dir_sigma_max_deg must not be below dir_sigma_floor_deg")
         if not self.gamma >= 1.0:
             raise ValueError("gamma must be >= 1")
         if not (math.isfinite(self.omega_max_rad_s)

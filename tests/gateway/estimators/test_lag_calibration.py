@@ -387,13 +387,14 @@ def _s175(tmp: Path) -> Path:
     corpus_file("mss/s175.re1")  # skips without the corpus
     s = (ROOT / "config" / "sim" / "s175_short_crested.toml").read_text()
     s = s.replace("duration = 8100 ", "duration = 1800 ")
-    s = s.replace("wave_components = 300", "wave_components = 150")
+    s = s.replace("wave_components = 2000 ", "wave_components = 150 ")
     s = s.replace("rate_of_turn_deg_s = 0.3", "rate_of_turn_deg_s = 3.0")
     s = s.replace("turn_accel_deg_s2 = 0.05", "turn_accel_deg_s2 = 1.0")
     i, j = s.index("[[vessel.heading]]"), s.index("[[devices]]")
     s = (s[:i] + "[[vessel.heading]]\nt = 0\nheading_deg = 0.0\n\n"
          "[[vessel.heading]]\nt = 900\nheading_deg = 45.0\n\n" + s[j:])
     assert "duration = 1800" in s and "surge_time_const_s = 4.0" in s
+    assert "wave_components = 150 " in s
     path = tmp / "s175_two_legs.toml"
     path.write_text(s)
     return path
