@@ -97,14 +97,14 @@ class SyncProcessor(Processor):
     (``sync.water_speed``, its reading in force at the sample's time if at most 10 s old), else
     the GPS-velocity estimator's latest ``speed_through_water_m_s``, else the gate's mean speed
     over ground at the sample's time (source ``ground``), and the vessel's tables at every speed
-    (``vessel.rao_speeds``). Under way a motion sample waits until the heading, the log and the
-    velocity streams have reached its time (at most 10 s of motion samples), so that its heading
-    and speed do not depend on how the streams' frames happened to interleave, live or in
-    replay. The GPS-velocity estimator's speed reaches the motion samples after its update ran:
-    live, on the worker thread, that can be a publish period later than in replay. The
-    GPS-velocity estimator
-    (``cfg.gps_velocity``) runs when the config names a velocity and a heading sensor; it is fed
-    the body velocities and the speed log's samples.
+    (``vessel.rao_speeds``). A motion sample waits until the heading, the log and the velocity
+    streams have reached its time (at most 10 s of motion samples), so that its heading, its
+    speed and the gate's decision are those at its time and do not depend on how the streams'
+    frames happened to interleave, live or in replay. The GPS-velocity estimator's speed
+    reaches the motion samples after its update ran: live, on the worker thread, that can be a
+    publish period later than in replay. The GPS-velocity estimator (``cfg.gps_velocity``) runs
+    when the config names a velocity and a heading sensor; it is fed the body velocities and the
+    speed log's samples.
 
     Whenever either estimator runs, ``/waves/sea_state`` fuses their estimates
     (:class:`~gateway.estimators.sea_state.SeaStateFuser`), one sea state at each estimate's
@@ -141,6 +141,9 @@ class SyncProcessor(Processor):
         self._newest_motion_ns: int | None = None
         self._log_track = StepTrack(_LOG_MAX_AGE_NS)
         self._ground_track = StepTrack(_LOG_MAX_AGE_NS)
+        # the station-keeping gate's mean speed at each velocity, held however old (a GPS
+        # outage keeps the last decision, as the gate itself does)
+        self._gate_track = StepTrack(2**62)
         self._gps_stw_m_s = math.nan  # the GPS-velocity estimator's latest speed through water
         self.gps_velocity = None
         if cfg.sync.velocity and cfg.sync.heading:
@@ -233,21 +236,16 @@ class SyncProcessor(Processor):
             for o in outs:
                 if isinstance(o, BodyVelocity):
                     self._motion_gate.update(o.t_valid_ns, o.u_m_s, o.v_m_s)
+                    sog = self._motion_gate.speed_m_s
+                    sog = sog if math.isfinite(sog) else math.nan
+                    self._gate_track.add(o.t_valid_ns, sog)
                     if self._underway:
-                        sog = self._motion_gate.speed_m_s
-                        self._ground_track.add(o.t_valid_ns,
-                                               sog if math.isfinite(sog) else math.nan)
-                elif isinstance(o, MotionRef) and o.heave_m is not None and self._underway:
+                        self._ground_track.add(o.t_valid_ns, sog)
+                elif isinstance(o, MotionRef) and o.heave_m is not None:
+                    # held until the heading, log and velocity reach its time (_release)
                     self._pending.append((o.t_valid_ns, o.heave_m, o.roll_deg, o.pitch_deg))
                     if self._newest_motion_ns is None or o.t_valid_ns > self._newest_motion_ns:
                         self._newest_motion_ns = o.t_valid_ns
-                elif isinstance(o, MotionRef) and o.heave_m is not None:
-                    t = o.t_valid_ns
-                    crossed |= self._seen(0, t)  # fed or gated out: it publishes nothing later
-                    if self._motion_gate.open:
-                        # the heading known now, not after later gyro samples arrived
-                        due |= self._motion_feed.add(t, (t, o.heave_m, o.roll_deg, o.pitch_deg,
-                                                         self.headings.at(t)))
             if self._pending:
                 d, c = self._release()
                 due, crossed = due or d, crossed or c
@@ -296,13 +294,17 @@ class SyncProcessor(Processor):
                     break
                 if sy.water_speed is not None and not self._log_track.passed(t):
                     break
-                if sy.velocity is not None and not self._ground_track.passed(t):
+                if sy.velocity is not None and not self._gate_track.passed(t):
                     break
             _, heave_m, roll_deg, pitch_deg = pending.popleft()
-            speed, source = self._water_speed(t)
-            due |= self._motion_feed.add(t, (t, heave_m, roll_deg, pitch_deg,
-                                             self.headings.at(t), speed, source))
-            crossed |= self._seen(0, t)
+            if self._underway:
+                speed, source = self._water_speed(t)
+                due |= self._motion_feed.add(t, (t, heave_m, roll_deg, pitch_deg,
+                                                 self.headings.at(t), speed, source))
+            elif self._gate_track.at(t) < self._motion_gate.max_speed_m_s:  # NaN: closed
+                due |= self._motion_feed.add(t, (t, heave_m, roll_deg, pitch_deg,
+                                                 self.headings.at(t)))
+            crossed |= self._seen(0, t)  # fed or gated out: it publishes nothing later
         return due, crossed
 
     def _water_speed(self, t_ns: int) -> tuple[float, str]:

@@ -134,6 +134,38 @@ def test_live_batches_on_the_worker_thread_give_the_replay_sea_states(
         assert states(got) == want
 
 
+def test_another_arrival_order_gives_the_same_waves_at_zero_speed(run: dict[str, Any]) -> None:
+    """The demo keeps station: its samples arriving otherwise (each delayed at random by up to
+    0.5 s, each sensor's own order kept, as frames on several ports may) give every estimate
+    and sea state to the bit: a motion sample takes the heading and the gate's decision at its
+    own time, not those of the frames that happened to come before it."""
+    sim = run["sim"]
+    cfg = parse_config(read_file_metadata(sim)["gateway.config"]["toml"], str(run["tmp"]))
+    col = _Collect()
+    rp = Replayer(cfg, lambda b: None, processors=[col])
+    for m in iter_messages(sim, [f"/raw/{s.name}" for s in cfg.sensors]):
+        rp.feed(m)
+    samples = col.samples
+    rng = random.Random(11)
+    arrival: dict[str, int] = {}
+    keyed = []
+    for n, smp in enumerate(samples):
+        a = max(arrival.get(smp.sensor, 0), smp.t_valid_ns + rng.randrange(500_000_000))
+        arrival[smp.sensor] = a
+        keyed.append((a, n, smp))
+    mixed = [smp for _, _, smp in sorted(keyed, key=lambda x: x[:2])]
+    assert mixed != samples
+    proc = SyncProcessor(cfg)
+    got: list[Record] = []
+    for i in range(0, len(mixed), 9):
+        got += proc.process(mixed[i:i + 9])
+    got += proc.finish()
+    for topic in WAVES:
+        want = [(t, m) for t, _, m in run["msgs"][topic]]
+        have = [(r.log_time_ns, dict(r.message)) for r in got if r.topic == topic]
+        assert len(want) >= 10 and have == want, topic
+
+
 def test_sea_states_are_written_within_the_readers_reorder_window(run: dict[str, Any]) -> None:
     """A sea state waits for both estimators to reach its time, never so long that a reader
     would find it out of log-time order."""
