@@ -310,7 +310,10 @@ def test_live_stamps_latency_and_byte_pacing(live: dict[str, object]) -> None:
     lag = np.array(lags)
     assert np.all(lag > -0.0005) and np.median(lag) < 0.002 and np.percentile(lag, 80) < 0.005
     fol = np.abs(np.array(follow))
-    assert len(fol) > 45 and np.median(fol) < 0.001 and np.mean(fol < 0.0025) > 0.8
+    # a read woken one scheduler tick late (4 ms at HZ=250) is the machine's load, not the
+    # pacing: most within a tick and a bit, the median within 1 ms (seen on a loaded 2-core CI:
+    # 73 % within 2.5 ms, the rest at 3.9-4.0 ms)
+    assert len(fol) > 45 and np.median(fol) < 0.001 and np.mean(fol < 0.0055) > 0.8
 
     # the slow device, read directly: a 4800 Bd sentence (2.08 ms/byte) arrives in pieces,
     # spread over its transmission time
