@@ -294,6 +294,25 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 1
     except KeyboardInterrupt:
         return 130
+    except RuntimeError as e:
+        # Ctrl-C (or SIGTERM's SystemExit) landing while a class is being created, in a module
+        # imported mid-run, comes wrapped ("Error calling __set_name__"): still a stop, not a bug
+        stop = _signal_cause(e)
+        if stop is None:
+            raise
+        return 130 if isinstance(stop, KeyboardInterrupt) else int(stop.code or 0)
+
+
+def _signal_cause(e: BaseException) -> KeyboardInterrupt | SystemExit | None:
+    """The KeyboardInterrupt or SystemExit that ``e`` was raised from, if any."""
+    seen: set[int] = set()
+    cur: BaseException | None = e
+    while cur is not None and id(cur) not in seen:
+        if isinstance(cur, KeyboardInterrupt | SystemExit):
+            return cur
+        seen.add(id(cur))
+        cur = cur.__cause__ or cur.__context__
+    return None
 
 
 if __name__ == "__main__":

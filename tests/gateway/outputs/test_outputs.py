@@ -127,7 +127,8 @@ def test_clients_receive_what_the_estimators_produced(tmp_path: Path) -> None:
 
     lines = asyncio.run(main())
     topics = {ln["topic"] for ln in lines}
-    assert topics == {"/waves/motion_rao", "/waves/gps_velocity", "/waves/sea_state"}, topics
+    assert topics == {"/waves/motion_rao", "/waves/gps_velocity", "/waves/sea_state",
+                      "/waves/lag_calibration"}, topics
     steady = [ln["message"] for ln in lines
               if ln["topic"] == "/waves/motion_rao" and ln["message"]["steady"]]
     # delivery, not accuracy (that is the estimators' tests): steady estimates with their values
