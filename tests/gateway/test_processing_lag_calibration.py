@@ -8,11 +8,9 @@ the daemon's batches give the same calibrations."""
 from __future__ import annotations
 
 import math
-import random
 import re
 import subprocess
 import sys
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -21,13 +19,10 @@ import numpy as np
 import pytest
 
 from gateway.config import parse_config
-from gateway.processing import SyncProcessor
-from gateway.processor import Processor
 from gateway.recording import iter_messages, read_file_metadata
 from gateway.recording.schemas import SCHEMAS
-from gateway.replay import Replayer
-from gateway.samples import Record, Sample
 from tests.corpus import corpus_file
+from tests.pipeline import daemon_batches, messages, one_at_a_time, recorded_samples
 
 ROOT = Path(__file__).resolve().parents[2]
 T_LON_S, T_LAT_S = 2 * math.pi * 4.0, 2 * math.pi * 3.0
@@ -140,38 +135,10 @@ def test_numbers_in_the_config_are_published_against_never_replaced(run: dict[st
     assert cal[-1][1]["t_lon_s"] == pytest.approx(T_LON_S, rel=0.25)
 
 
-class _Collect(Processor):
-    def __init__(self) -> None:
-        self.samples: list[Sample] = []
-
-    def process(self, samples: Sequence[Sample]) -> list[Record]:
-        self.samples += samples
-        return []
-
-
 def test_the_daemons_batches_give_the_replays_calibrations(run: dict[str, Any]) -> None:
     cfg = parse_config(run["auto_cfg"].read_text(), str(run["tmp"]))
-    col = _Collect()
-    rp = Replayer(cfg, lambda b: None, processors=[col])
-    for m in iter_messages(run["sim"], [f"/raw/{s.name}" for s in cfg.sensors]):
-        rp.feed(m)
-    samples = col.samples
-
-    def cals(recs: list[Record]) -> list[tuple[int, dict[str, Any]]]:
-        return [(r.log_time_ns, r.message) for r in recs if r.topic == "/waves/lag_calibration"]
-
-    one = SyncProcessor(cfg)
-    want = cals([r for s in samples for r in one.process([s])] + one.finish())
-    live = SyncProcessor(cfg)
-    live.defer_heavy = True
-    got: list[Record] = []
-    rng, i = random.Random(5), 0
-    while i < len(samples):
-        n = rng.randint(1, 400)
-        got += live.process(samples[i:i + n])
-        job = live.take_heavy()
-        if job is not None:
-            got += job()
-        i += n
-    got += live.finish()
-    assert len(want) >= 10 and cals(got) == want
+    samples = recorded_samples(cfg, run["sim"])
+    topic = "/waves/lag_calibration"
+    want = messages(one_at_a_time(cfg, samples), topic)
+    assert len(want) >= 10
+    assert messages(daemon_batches(cfg, samples, seed=5, most=400), topic) == want

@@ -5,10 +5,8 @@ the daemon's way (random batches, the updates taken as jobs)."""
 from __future__ import annotations
 
 import math
-import random
 import subprocess
 import sys
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -18,11 +16,17 @@ import pytest
 
 from gateway.config import parse_config
 from gateway.processing import SyncProcessor
-from gateway.processor import Processor
 from gateway.recording import iter_messages, read_file_metadata
 from gateway.recording.schemas import SCHEMAS
-from gateway.replay import Replayer
-from gateway.samples import Record, Sample
+from gateway.samples import Record
+from tests.pipeline import (
+    arrival_order,
+    daemon_batches,
+    in_chunks,
+    messages,
+    one_at_a_time,
+    recorded_samples,
+)
 
 ROOT = Path(__file__).resolve().parents[2]
 WAVES = ("/waves/motion_rao", "/waves/gps_velocity", "/waves/sea_state")
@@ -90,15 +94,6 @@ def test_the_fused_hs_is_the_weighted_mean_of_the_sources(run: dict[str, Any]) -
     assert n >= 10
 
 
-class _Collect(Processor):
-    def __init__(self) -> None:
-        self.samples: list[Sample] = []
-
-    def process(self, samples: Sequence[Sample]) -> list[Record]:
-        self.samples += samples
-        return []
-
-
 def test_live_batches_on_the_worker_thread_give_the_replay_sea_states(
         run: dict[str, Any]) -> None:
     """The estimator updates taken as jobs (motion-RAO and GPS-velocity updates that replay ran
@@ -106,32 +101,11 @@ def test_live_batches_on_the_worker_thread_give_the_replay_sea_states(
     bit, as one sample at a time."""
     sim = run["sim"]
     cfg = parse_config(read_file_metadata(sim)["gateway.config"]["toml"], str(run["tmp"]))
-    col = _Collect()
-    rp = Replayer(cfg, lambda b: None, processors=[col])
-    for m in iter_messages(sim, [f"/raw/{s.name}" for s in cfg.sensors]):
-        rp.feed(m)
-    samples = col.samples
-
-    def states(recs: list[Record]) -> list[tuple[int, dict[str, Any]]]:
-        return [(r.log_time_ns, dict(r.message)) for r in recs if r.topic == "/waves/sea_state"]
-
-    one = SyncProcessor(cfg)
-    want = states([r for s in samples for r in one.process([s])] + one.finish())
+    samples = recorded_samples(cfg, sim)
+    want = messages(one_at_a_time(cfg, samples), "/waves/sea_state")
     assert want == [(t, m) for t, _, m in run["msgs"]["/waves/sea_state"]]  # == the replay's
     for seed, most in ((3, 300), (5, 3000)):
-        live = SyncProcessor(cfg)
-        live.defer_heavy = True
-        got: list[Record] = []
-        rng, i = random.Random(seed), 0
-        while i < len(samples):
-            n = rng.randint(1, most)
-            got += live.process(samples[i:i + n])
-            job = live.take_heavy()
-            if job is not None:
-                got += job()
-            i += n
-        got += live.finish()
-        assert states(got) == want
+        assert messages(daemon_batches(cfg, samples, seed, most), "/waves/sea_state") == want
 
 
 def test_another_arrival_order_gives_the_same_waves_at_zero_speed(run: dict[str, Any]) -> None:
@@ -141,29 +115,13 @@ def test_another_arrival_order_gives_the_same_waves_at_zero_speed(run: dict[str,
     own time, not those of the frames that happened to come before it."""
     sim = run["sim"]
     cfg = parse_config(read_file_metadata(sim)["gateway.config"]["toml"], str(run["tmp"]))
-    col = _Collect()
-    rp = Replayer(cfg, lambda b: None, processors=[col])
-    for m in iter_messages(sim, [f"/raw/{s.name}" for s in cfg.sensors]):
-        rp.feed(m)
-    samples = col.samples
-    rng = random.Random(11)
-    arrival: dict[str, int] = {}
-    keyed = []
-    for n, smp in enumerate(samples):
-        a = max(arrival.get(smp.sensor, 0), smp.t_valid_ns + rng.randrange(500_000_000))
-        arrival[smp.sensor] = a
-        keyed.append((a, n, smp))
-    mixed = [smp for _, _, smp in sorted(keyed, key=lambda x: x[:2])]
+    samples = recorded_samples(cfg, sim)
+    mixed = arrival_order(samples, seed=11)
     assert mixed != samples
-    proc = SyncProcessor(cfg)
-    got: list[Record] = []
-    for i in range(0, len(mixed), 9):
-        got += proc.process(mixed[i:i + 9])
-    got += proc.finish()
+    got = in_chunks(cfg, mixed, 9)
     for topic in WAVES:
         want = [(t, m) for t, _, m in run["msgs"][topic]]
-        have = [(r.log_time_ns, dict(r.message)) for r in got if r.topic == topic]
-        assert len(want) >= 10 and have == want, topic
+        assert len(want) >= 10 and messages(got, topic) == want, topic
 
 
 def test_sea_states_are_written_within_the_readers_reorder_window(run: dict[str, Any]) -> None:
@@ -234,11 +192,7 @@ def test_under_way_with_a_log_live_equals_replay_and_estimates_come_at_their_tim
     assert 'water_speed = "log"' in text
     cfg = parse_config(text + "\n[motion_rao]\nunderway = true\npublish_period = 60\n",
                        str(tmp_path))
-    col = _Collect()
-    rp = Replayer(cfg, lambda b: None, processors=[col])
-    for m in iter_messages(sim, [f"/raw/{x.name}" for x in cfg.sensors]):
-        rp.feed(m)
-    samples = col.samples
+    samples = recorded_samples(cfg, sim)
     one = SyncProcessor(cfg)
     recs: list[Record] = []
     late_s = 0.0
@@ -254,17 +208,4 @@ def test_under_way_with_a_log_live_equals_replay_and_estimates_come_at_their_tim
     want = [(r.log_time_ns, dict(r.message)) for r in recs if r.topic == "/waves/sea_state"]
     assert len(want) >= 10 and len({t for t, _ in want}) == len(want)
     assert any(m["sources"] == ["motion_rao", "gps_velocity"] for _, m in want)
-    live = SyncProcessor(cfg)
-    live.defer_heavy = True
-    got: list[Record] = []
-    rng, i = random.Random(11), 0
-    while i < len(samples):
-        n = rng.randint(1, 500)
-        got += live.process(samples[i:i + n])
-        job = live.take_heavy()
-        if job is not None:
-            got += job()
-        i += n
-    got += live.finish()
-    assert [(r.log_time_ns, dict(r.message)) for r in got if r.topic == "/waves/sea_state"] \
-        == want
+    assert messages(daemon_batches(cfg, samples, seed=11, most=500), "/waves/sea_state") == want

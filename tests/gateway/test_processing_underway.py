@@ -6,10 +6,8 @@ and with the default config."""
 
 from __future__ import annotations
 
-import random
 import subprocess
 import sys
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -17,13 +15,17 @@ import jsonschema
 import pytest
 
 from gateway.config import parse_config
-from gateway.processing import SyncProcessor
-from gateway.processor import Processor
 from gateway.recording import iter_messages, read_file_metadata
 from gateway.recording.schemas import SCHEMAS
-from gateway.replay import Replayer
-from gateway.samples import Record, Sample
 from tests.corpus import corpus_file
+from tests.pipeline import (
+    arrival_order,
+    daemon_batches,
+    in_chunks,
+    messages,
+    one_at_a_time,
+    recorded_samples,
+)
 
 ROOT = Path(__file__).resolve().parents[2]
 KN = 1852.0 / 3600.0
@@ -128,15 +130,6 @@ def test_default_config_publishes_no_estimate_under_way(runs: dict[str, Any]) ->
     assert runs["default"] == []
 
 
-class _Collect(Processor):
-    def __init__(self) -> None:
-        self.samples: list[Sample] = []
-
-    def process(self, samples: Sequence[Sample]) -> list[Record]:
-        self.samples += samples
-        return []
-
-
 def _differing(a: list[tuple[int, dict[str, Any]]],
                b: list[tuple[int, dict[str, Any]]]) -> list[tuple[int, str, Any, Any]]:
     """The fields that differ between two lists of estimates (time, field, a, b)."""
@@ -150,32 +143,10 @@ def test_live_batches_on_the_worker_thread_give_the_replay_estimates(
     interleaving of the sensors' samples give the estimates of one sample at a time exactly, with
     the same speed and source (the first 900 s)."""
     cfg = parse_config(runs["cfg"].read_text(), str(tmp_path))
-    col = _Collect()
-    rp = Replayer(cfg, lambda b: None, processors=[col])
-    for m in iter_messages(runs["sim"], [f"/raw/{s.name}" for s in cfg.sensors]):
-        if (m.log_time_ns - runs["t0_ns"]) * 1e-9 > 900.0:
-            break
-        rp.feed(m)
-    samples = col.samples
-
-    def estimates(recs: list[Record]) -> list[tuple[int, dict[str, Any]]]:
-        return [(r.log_time_ns, dict(r.message)) for r in recs if r.topic == "/waves/motion_rao"]
-
-    one = SyncProcessor(cfg)
-    want = estimates([r for s in samples for r in one.process([s])] + one.finish())
-    live = SyncProcessor(cfg)
-    live.defer_heavy = True
-    got: list[Record] = []
-    rng, i = random.Random(3), 0
-    while i < len(samples):
-        n = rng.randint(1, 300)
-        got += live.process(samples[i:i + n])
-        job = live.take_heavy()
-        if job is not None:
-            got += job()
-        i += n
-    got += live.finish()
-    have = estimates(got)
+    samples = recorded_samples(cfg, runs["sim"], runs["t0_ns"] + 900 * 10**9)
+    topic = "/waves/motion_rao"
+    want = messages(one_at_a_time(cfg, samples), topic)
+    have = messages(daemon_batches(cfg, samples, seed=3, most=300), topic)
     assert len(want) >= 5 and [t for t, _ in have] == [t for t, _ in want]
     assert {a["speed_source"] for _, a in want} == {"log"}
     assert have == want, _differing(have, want)  # every field, to the bit
@@ -183,17 +154,7 @@ def test_live_batches_on_the_worker_thread_give_the_replay_estimates(
     # The sensors' samples interleaved otherwise, as frames arriving live on several ports
     # may be: each delayed at random by up to 0.5 s (each sensor's own order kept). The same
     # estimates, to the bit.
-    arrival: dict[str, int] = {}
-    keyed = []
-    for n, s in enumerate(samples):
-        a = max(arrival.get(s.sensor, 0), s.t_valid_ns + rng.randrange(500_000_000))
-        arrival[s.sensor] = a
-        keyed.append((a, n, s))
-    mixed_order = [s for _, _, s in sorted(keyed, key=lambda x: x[:2])]
-    assert mixed_order != samples
-    mixed = SyncProcessor(cfg)
-    got = []
-    for i in range(0, len(mixed_order), 7):
-        got += mixed.process(mixed_order[i:i + 7])
-    have = estimates(got + mixed.finish())
+    mixed = arrival_order(samples, seed=4)
+    assert mixed != samples
+    have = messages(in_chunks(cfg, mixed, 7), topic)
     assert have == want, _differing(have, want)
