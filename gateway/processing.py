@@ -482,6 +482,12 @@ class SyncProcessor(Processor):
             p = est.params
             est.set_lags(r.t_lon_s if v.t_lon_auto else p.t_lon_s,
                          r.t_lat_s if v.t_lat_auto else p.t_lat_s)
+            if self.sea_state is not None and v.t_lon_auto and v.t_lat_auto:
+                # the lags' uncertainty in the GPS estimate's Hs sigma is now the
+                # calibration's own, not the prior [sea_state] lag_sigma_rel
+                rel = max(r.sigma_t_lon_s / r.t_lon_s, r.sigma_t_lat_s / r.t_lat_s)
+                if math.isfinite(rel):
+                    self.sea_state.params = replace(self.sea_state.params, lag_sigma_rel=rel)
         msg = r.to_message()
         msg.update(applied=applied, t_lon_auto=v.t_lon_auto, t_lat_auto=v.t_lat_auto,
                    t_lon_used_s=est.params.t_lon_s, t_lat_used_s=est.params.t_lat_s,

@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 
 from gateway.config import parse_config
+from gateway.processing import SyncProcessor
 from gateway.recording import iter_messages, read_file_metadata
 from gateway.recording.schemas import SCHEMAS
 from tests.corpus import corpus_file
@@ -72,7 +73,8 @@ def run(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
         cfg.write_text(_config(sim, lags))
         rep = tmp / f"{name}.mcap"
         _gateway("replay", str(sim), "--fast", "-o", str(rep), "-c", str(cfg))
-        topics = ["/waves/lag_calibration", "/waves/gps_velocity", "/truth/motion"]
+        topics = ["/waves/lag_calibration", "/waves/gps_velocity", "/waves/sea_state",
+                  "/truth/motion"]
         msgs: dict[str, list[tuple[int, dict[str, Any]]]] = {t: [] for t in topics}
         for m in iter_messages([rep, sim] if name == "auto" else [rep], topics):
             msgs[m.topic].append((m.log_time_ns, m.message))
@@ -125,6 +127,26 @@ def test_calibrated_lags_bring_the_gps_waves_nearer_the_truth(run: dict[str, Any
     # the default 2 pi s is a small craft's lag: the S-175's waves read far too low with it
     assert float(np.median(auto)) < 0.5 * float(np.median(default))
     assert float(np.median(auto)) < 0.2
+
+
+def test_the_sea_state_takes_the_calibrations_own_lag_sigma(run: dict[str, Any]) -> None:
+    """Once applied, the calibration's relative sigma replaces the prior lag_sigma_rel (0.3) in
+    the fuser (the GPS estimate's Hs sigma); with fixed lags the prior stays."""
+    for name, auto in (("auto", True), ("default", False)):
+        cfg = parse_config(run[f"{name}_cfg"].read_text(), str(run["tmp"]))
+        proc = SyncProcessor(cfg)
+        recs = [r for s in recorded_samples(cfg, run["sim"]) for r in proc.process([s])]
+        recs += proc.finish()
+        assert proc.sea_state is not None
+        applied = [m for _t, m in messages(recs, "/waves/lag_calibration") if m["applied"]]
+        if not auto:
+            assert not applied and proc.sea_state.params.lag_sigma_rel == 0.3
+            continue
+        last = applied[-1]
+        rel = max(float(last["sigma_t_lon_s"]) / float(last["t_lon_s"]),  # type: ignore[arg-type]
+                  float(last["sigma_t_lat_s"]) / float(last["t_lat_s"]))  # type: ignore[arg-type]
+        assert 0.0 < rel < 0.3
+        assert proc.sea_state.params.lag_sigma_rel == rel
 
 
 def test_numbers_in_the_config_are_published_against_never_replaced(run: dict[str, Any]) -> None:

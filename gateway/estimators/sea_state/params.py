@@ -50,7 +50,9 @@ class SeaStateParams:
     lag_sigma_rel : float
         Relative standard deviation of the hull's lags T_lon, T_lat of Arai et al.'s eq. 7 the
         GPS-velocity estimate was made with (a user's figure for a hull's surge and sway time
-        constants): its part of the GPS-velocity Hs sigma.
+        constants): its part of the GPS-velocity Hs sigma. With ``vessel.t_lon`` and
+        ``t_lat = "auto"`` the processing replaces it by the lag calibration's own relative
+        sigma once that is applied (``/waves/lag_calibration``).
     gamma : float
         JONSWAP peak enhancement of the spectrum given when only the GPS-velocity estimate
         (which has no elevation spectrum) contributes.
