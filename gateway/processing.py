@@ -40,6 +40,9 @@ _DEFAULT_WATER_SPEED = GpsVelocityParams().water_speed
 #: the velocity to reach its time
 _LOG_MAX_AGE_NS = 10_000_000_000
 
+#: Older than any recording: the gate's last decision holds through a GPS outage
+_FOREVER_NS = 2**62
+
 #: Motion samples waiting for the other streams at most (then the oldest goes on without them)
 _MAX_PENDING = 8192
 
@@ -140,10 +143,10 @@ class SyncProcessor(Processor):
         self._pending: deque[tuple[int, float, float, float]] = deque()
         self._newest_motion_ns: int | None = None
         self._log_track = StepTrack(_LOG_MAX_AGE_NS)
+        # the station-keeping gate's mean speed over ground at each velocity: the last resort
+        # for the speed through the water (at most 10 s old) and, held however old, the gate's
+        # decision at a motion sample's time (a GPS outage keeps it, as the gate itself does)
         self._ground_track = StepTrack(_LOG_MAX_AGE_NS)
-        # the station-keeping gate's mean speed at each velocity, held however old (a GPS
-        # outage keeps the last decision, as the gate itself does)
-        self._gate_track = StepTrack(2**62)
         self._gps_stw_m_s = math.nan  # the GPS-velocity estimator's latest speed through water
         self.gps_velocity = None
         if cfg.sync.velocity and cfg.sync.heading:
@@ -238,9 +241,7 @@ class SyncProcessor(Processor):
                     self._motion_gate.update(o.t_valid_ns, o.u_m_s, o.v_m_s)
                     sog = self._motion_gate.speed_m_s
                     sog = sog if math.isfinite(sog) else math.nan
-                    self._gate_track.add(o.t_valid_ns, sog)
-                    if self._underway:
-                        self._ground_track.add(o.t_valid_ns, sog)
+                    self._ground_track.add(o.t_valid_ns, sog)
                 elif isinstance(o, MotionRef) and o.heave_m is not None:
                     # held until the heading, log and velocity reach its time (_release)
                     self._pending.append((o.t_valid_ns, o.heave_m, o.roll_deg, o.pitch_deg))
@@ -294,14 +295,15 @@ class SyncProcessor(Processor):
                     break
                 if sy.water_speed is not None and not self._log_track.passed(t):
                     break
-                if sy.velocity is not None and not self._gate_track.passed(t):
+                if sy.velocity is not None and not self._ground_track.passed(t):
                     break
             _, heave_m, roll_deg, pitch_deg = pending.popleft()
             if self._underway:
                 speed, source = self._water_speed(t)
                 due |= self._motion_feed.add(t, (t, heave_m, roll_deg, pitch_deg,
                                                  self.headings.at(t), speed, source))
-            elif self._gate_track.at(t) < self._motion_gate.max_speed_m_s:  # NaN: closed
+            elif self._ground_track.at(t, _FOREVER_NS) < self._motion_gate.max_speed_m_s:
+                # (NaN before the first velocity: closed)
                 due |= self._motion_feed.add(t, (t, heave_m, roll_deg, pitch_deg,
                                                  self.headings.at(t)))
             crossed |= self._seen(0, t)  # fed or gated out: it publishes nothing later

@@ -150,12 +150,13 @@ class StepTrack:
         """True once a reading at or after ``t_ns`` has been added."""
         return bool(self.t) and self.t[-1] >= t_ns
 
-    def at(self, t_ns: int) -> float:
-        """The newest finite reading at or before ``t_ns`` and at most ``max_age_ns`` older;
-        NaN without one."""
+    def at(self, t_ns: int, max_age_ns: int | None = None) -> float:
+        """The newest finite reading at or before ``t_ns`` and at most ``max_age_ns`` (default
+        the track's) older; NaN without one."""
         t, v = self.t, self.v
+        age = self.max_age_ns if max_age_ns is None else max_age_ns
         j = bisect.bisect_right(t, t_ns) - 1
-        while j >= 0 and t_ns - t[j] <= self.max_age_ns:
+        while j >= 0 and t_ns - t[j] <= age:
             if math.isfinite(v[j]):
                 return v[j]
             j -= 1
