@@ -1,11 +1,16 @@
-"""What the pipeline tests share: a recording's samples as the processors get them, and the
-three ways of feeding them that must give the same records to the bit: one sample at a time
-(replay), the daemon's way (random batches, the estimator updates taken as jobs) and another
-arrival order of the same frames (each sensor delayed at random, its own order kept)."""
+"""What the pipeline tests share: ``gateway run`` on the simulator's devices for a while; a
+recording's samples as the processors get them, and the three ways of feeding them that must
+give the same records to the bit: one sample at a time (replay), the daemon's way (random
+batches, the estimator updates taken as jobs) and another arrival order of the same frames
+(each sensor delayed at random, its own order kept)."""
 
 from __future__ import annotations
 
 import random
+import signal
+import subprocess
+import sys
+import time
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -15,6 +20,25 @@ from gateway.processor import Processor
 from gateway.recording import iter_messages
 from gateway.replay import Replayer
 from gateway.samples import Record, Sample
+from gateway.sim.runner import SimRunner
+
+
+def run_gateway(runner: SimRunner, cfg: Path, seconds: float, rec_dir: Path,
+                log: Path) -> list[Path]:
+    """``gateway run -c cfg`` (a real process) while ``runner``'s devices send, stopped by
+    SIGTERM after ``seconds`` (it must exit 0 within 30 s); the recordings it left in
+    ``rec_dir``, oldest first. The runner is started here and always stopped."""
+    runner.start()
+    try:
+        with log.open("w") as logf:
+            proc = subprocess.Popen([sys.executable, "-m", "gateway.cli", "run", "-c", str(cfg)],
+                                    stdout=logf, stderr=subprocess.STDOUT)
+        time.sleep(seconds)
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(timeout=30) == 0, log.read_text()
+    finally:
+        runner.stop()
+    return sorted(rec_dir.glob("*.mcap"))
 
 
 class _Collect(Processor):

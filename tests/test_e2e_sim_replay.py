@@ -4,10 +4,8 @@ process) records, `gateway replay` of that recording reproduces the live run's d
 
 from __future__ import annotations
 
-import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -16,6 +14,7 @@ from gateway.recording import iter_messages
 from gateway.sim.runner import SimRunner, gateway_config_text
 from gateway.sim.scenario import demo_scenario, underway_scenario
 from tests.faults_common import validate_schemas
+from tests.pipeline import run_gateway
 
 pytestmark = pytest.mark.timeout(180)
 
@@ -35,18 +34,8 @@ def test_live_run_and_replay_agree(tmp_path: Path) -> None:
     runner = SimRunner(sc, tmp_path / "dev")
     cfg = tmp_path / "gateway.toml"
     cfg.write_text(gateway_config_text(sc, tmp_path / "dev", str(tmp_path / "rec")))
-    runner.start()
     log = tmp_path / "gateway.log"
-    try:
-        with log.open("w") as logf:
-            proc = subprocess.Popen([sys.executable, "-m", "gateway.cli", "run", "-c", str(cfg)],
-                                    stdout=logf, stderr=subprocess.STDOUT)
-        time.sleep(12.0)
-        proc.send_signal(signal.SIGTERM)
-        assert proc.wait(timeout=30) == 0, log.read_text()
-    finally:
-        runner.stop()
-    files = sorted((tmp_path / "rec").glob("*.mcap"))
+    files = run_gateway(runner, cfg, 12.0, tmp_path / "rec", log)
     live = _derived(files)
     assert len(live.get("/nav/body_velocity", [])) >= 30, (live.keys(), log.read_text())
     assert len(live.get("/nav/motion_ref", [])) >= 60
@@ -78,18 +67,8 @@ def test_under_way_live_run_and_replay_agree(tmp_path: Path) -> None:
     cfg.write_text(gateway_config_text(sc, tmp_path / "dev", str(tmp_path / "rec"))
                    + "\n[motion_rao]\nunderway = true\nn_fft = 128\nn_avg = 4\noverlap = 0.5\n"
                      "publish_period = 5\n")
-    runner.start()
     log = tmp_path / "gateway.log"
-    try:
-        with log.open("w") as logf:
-            proc = subprocess.Popen([sys.executable, "-m", "gateway.cli", "run", "-c", str(cfg)],
-                                    stdout=logf, stderr=subprocess.STDOUT)
-        time.sleep(55.0)
-        proc.send_signal(signal.SIGTERM)
-        assert proc.wait(timeout=30) == 0, log.read_text()
-    finally:
-        runner.stop()
-    files = sorted((tmp_path / "rec").glob("*.mcap"))
+    files = run_gateway(runner, cfg, 55.0, tmp_path / "rec", log)
     live = _derived(files)["/waves/motion_rao"] if files else []
     assert len(live) >= 2, log.read_text()
     out = tmp_path / "replay.mcap"

@@ -21,6 +21,7 @@ from gateway.estimators.gps_velocity.params import GpsVelocityParams
 from gateway.recording import iter_messages, read_file_metadata
 from gateway.sim.runner import SimRunner, gateway_config_text
 from gateway.sim.scenario import DEFAULT_RUN_DIR, demo_scenario, load_scenario
+from tests.pipeline import run_gateway
 
 ROOT = Path(__file__).resolve().parents[2]
 RAO = ROOT / "config" / "rao" / "research_vessel_30m.csv"
@@ -229,18 +230,8 @@ def test_run_on_the_simulators_devices_and_replay_keep_the_keys(tmp_path: Path) 
     r = _gateway("check-config", "-c", str(cfg), cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     assert "t_lon=25 s, t_lat=auto (from 6.28319 s until calibrated)" in r.stdout
-    runner.start()
     log = tmp_path / "gateway.log"
-    try:
-        with log.open("w") as logf:
-            proc = subprocess.Popen([sys.executable, "-m", "gateway.cli", "run", "-c", str(cfg)],
-                                    stdout=logf, stderr=subprocess.STDOUT)
-        time.sleep(8.0)
-        proc.send_signal(signal.SIGTERM)
-        assert proc.wait(timeout=30) == 0, log.read_text()
-    finally:
-        runner.stop()
-    files = sorted((tmp_path / "rec").glob("*.mcap"))
+    files = run_gateway(runner, cfg, 8.0, tmp_path / "rec", log)
     assert files, log.read_text()
     stored = read_file_metadata(files[0])["gateway.config"]["toml"]
     assert "t_lon = 25.0\n" in stored and 't_lat = "auto"\n' in stored
