@@ -18,7 +18,7 @@ from gateway.estimators.gps_velocity.current import CurrentFilter
 from gateway.estimators.gps_velocity.feed import SpeedLogHold
 from gateway.estimators.gps_velocity.fft_part import FftPart, groups
 from gateway.estimators.gps_velocity.params import GpsVelocityParams
-from gateway.estimators.gps_velocity.results import GpsWaveEstimate, WaveComponent
+from gateway.estimators.gps_velocity.results import GpsWaveEstimate, Remembered, WaveComponent
 from gateway.estimators.gps_velocity.spectra import segment_spectra
 
 FloatArray = NDArray[np.float64]
@@ -80,16 +80,31 @@ class GpsVelocityEstimator:
       line, not an arrow). With the vertical velocity the sign of the quadrature spectrum
       ``Im(W_up conj(U_along))`` (positive for the true direction whatever the sign of the encounter
       frequency, when the hull follows the surface: waves long against the ship) decides it, if its
-      coherence reaches ``resolve_coherence``; otherwise ``direction_prior`` picks one
+      coherence reaches ``resolve_coherence``; otherwise a reading the vertical velocity decided
+      in an earlier steady window does (below); otherwise ``direction_prior`` picks one
       (``"bow"``: waves from forward of the beam) and the component is flagged
-      ``direction_ambiguous`` with the other reading in ``alternatives``.
+      ``direction_ambiguous`` with the other reading in ``alternatives``. ``direction_basis``
+      says which of these chose it.
     * **Following seas.** For ``U cos(beta) > 0`` eq. 6 has up to three positive roots for one
       observed ``|w_e|`` (two with ``w_e > 0`` either side of ``w = g / (2 U cos beta)``, one with
       the ship outrunning the wave, ``w_e < 0``). Roots above ``max_wave_freq_rad_s`` are
-      implausible and dropped; of the rest the lowest frequency is kept (the branch continuous with
-      the zero-speed solution) and the component is flagged ``following_sea_ambiguous`` with the
-      others (period, amplitude) in ``alternatives``. Waves whose encounter frequency falls below
+      implausible and dropped; of the rest, the one an earlier decided reading supports, else the
+      lowest frequency (the branch continuous with the zero-speed solution, flagged
+      ``following_sea_ambiguous``), with the others (period, amplitude) in ``alternatives``
+      (``branch_basis``). Encounter frequencies up to 25 % above eq. 6's maximum ``g / (4 U
+      cos beta)`` are read at it (the double root ``g / (2 U cos beta)``): a spread following
+      sea's energy piles up there, and the outrun root alone would read those bins as waves
+      several times shorter with next to no height. Waves whose encounter frequency falls below
       the splitter's band (a ship riding a following swell) are lost to the current filter.
+    * **The memory of a stationary sea.** Each steady window's components the vertical velocity
+      decided are remembered (true direction and wave period) for ``memory_max_age_s``; a later
+      component's undecided reading (a following sea where the hull does not follow the
+      surface, a lost vertical channel, after a turn) is the one whose direction and period
+      match at least two remembered readings and more than twice as many as any other
+      (``memory_dir_tol_deg``, ``memory_period_tol``), flagged ``previous_estimate_used``. Only
+      decided readings are remembered, so a reading taken from memory cannot carry itself on;
+      ``reset()`` forgets them. The sea state (:mod:`gateway.estimators.sea_state`) then decides
+      what stays ambiguous with the motion-RAO estimate.
 
     **The water-speed model (when no log is configured)**
 
@@ -224,6 +239,8 @@ class GpsVelocityEstimator:
         self._zi: FloatArray | None = None  # causal LPF state: (sections, 2, columns)
         self._last_h: float | None = None
         self._log = SpeedLogHold(round(p.log_max_age_s * 1e9))
+        # readings the vertical velocity decided, newest last (bounded: see _remember)
+        self._memory: list[Remembered] = []
 
     # -- input ----------------------------------------------------------------------------------
 
@@ -373,6 +390,26 @@ class GpsVelocityEstimator:
             he = np.array([y[i, 2], y[i, 3]])
             self._kf.step(k, y[i, :2], he, float(y[i, 6]), zl, drifting)
 
+    # -- the memory of a stationary sea -----------------------------------------------------------
+
+    def _recall(self, t_ns: int) -> list[Remembered]:
+        """The remembered readings not older than ``memory_max_age_s`` at ``t_ns``."""
+        max_age_ns = round(self.params.memory_max_age_s * 1e9)
+        self._memory = [m for m in self._memory if t_ns - m.t_ns <= max_age_ns]
+        return list(self._memory)
+
+    def _remember(self, t_ns: int, comps: list[WaveComponent]) -> None:
+        """Keep the published components the vertical velocity decided in a steady window.
+        Only those: a reading chosen from memory is not remembered, so one wrong decision
+        cannot carry itself on."""
+        self._memory += [Remembered(t_ns, c.dir_from_deg, c.period_s) for c in comps
+                         if math.isfinite(c.dir_from_deg) and c.period_s > 0]
+        # at most max_components per estimate over the age limit
+        cap = self.params.max_components * max(1, math.ceil(
+            self.params.memory_max_age_s / self.params.publish_period_s)) \
+            if math.isfinite(self.params.publish_period_s) else self.params.max_components
+        del self._memory[:-cap]
+
     # -- the estimate ---------------------------------------------------------------------------
 
     def estimate(self) -> GpsWaveEstimate | None:
@@ -432,14 +469,19 @@ class GpsVelocityEstimator:
         sp = segment_spectra(uw[sl], vw[sl], ww, p)
         part = FftPart(sp, p, heading, e_lon, e_lat, sig_u, sig_v)
         comps: list[WaveComponent] = []
+        decided: list[WaveComponent] = []
         amp2 = np.zeros(sp.f_hz.size)
         vertical = False
+        t_end_ns = int(ks[-1]) * p.dt_ns
+        memory = self._recall(t_end_ns)
         for a, b in groups(part.energy, p, part.axis):
-            comp, a2, dec = part.component(a, b)
+            comp, a2, dec = part.component(a, b, memory)
             amp2[a:b] = a2
             vertical |= dec
             if comp is not None:
                 comps.append(comp)
+                if dec:
+                    decided.append(comp)
         hs = 4.0 * math.sqrt(float(np.sum(amp2)) / 2.0)
         total = float(np.sum(amp2))
         comps = [cp for cp in comps if cp.amplitude_m**2 >= p.min_component_fraction * total]
@@ -466,6 +508,10 @@ class GpsVelocityEstimator:
             flags.append("following_sea_ambiguous")
         if vertical:
             flags.append("vertical_used")
+        if any("previous_estimate" in (cp.direction_basis, cp.branch_basis) for cp in comps):
+            flags.append("previous_estimate_used")
+        if span <= p.heading_tol_deg:
+            self._remember(t_end_ns, [cp for cp in decided if cp in comps])
         dt = p.dt_ns
         return GpsWaveEstimate(
             t_ns=int(ks[-1]) * dt,

@@ -5,7 +5,7 @@ amplitude (eq. 9), its accuracy (eqs. 10-13) and the 180 deg decision by the ver
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -23,7 +23,7 @@ from gateway.estimators.gps_velocity.equations import (
     wave_frequency_roots,
 )
 from gateway.estimators.gps_velocity.params import GpsVelocityParams
-from gateway.estimators.gps_velocity.results import Alternative, WaveComponent
+from gateway.estimators.gps_velocity.results import Alternative, Remembered, WaveComponent
 from gateway.estimators.gps_velocity.spectra import Spectra, smoothed, window_enbw_bins
 
 FloatArray = NDArray[np.float64]
@@ -71,6 +71,33 @@ def groups(e: FloatArray, p: GpsVelocityParams,
                 merged = True
                 break
     return ranges
+
+
+#: Encounter frequencies up to this fraction above eq. 6's maximum ``g / (4 U cos beta)`` are
+#: read at the maximum (the double root ``g / (2 U cos beta)``), where a following sea's
+#: energy piles up (``d w_e / d w = 0``): a component's direction is the mean of waves spread
+#: by tens of degrees, whose own ``U cos beta`` is smaller, and one bin's frequency is known to
+#: a bin width; without this, those bins had only the outrun root, a wave several times
+#: shorter, and next to no amplitude (eq. 9)
+_CAUSTIC_MARGIN = 0.25
+
+
+def _at_caustic(w_e: float | FloatArray, ua: float, roots: FloatArray) -> FloatArray:
+    """``roots`` (of :func:`wave_frequency_roots`) with the low and high roots of encounter
+    frequencies just above eq. 6's maximum set to the double root there."""
+    if not ua > 0:
+        return roots
+    w_max = G / (4.0 * ua)
+    near = ~np.isfinite(roots[..., 0]) & (np.asarray(w_e) > w_max) \
+        & (np.asarray(w_e) <= (1.0 + _CAUSTIC_MARGIN) * w_max)
+    if not np.any(near):
+        return roots
+    out = roots.copy()
+    if out.ndim == 1:
+        out[0] = out[1] = 2.0 * w_max  # w = g / (2 U cos beta)
+    else:
+        out[near, 0] = out[near, 1] = 2.0 * w_max
+    return out
 
 
 @dataclass(frozen=True)
@@ -151,7 +178,7 @@ class FftPart:
         wc = float(np.sum(w_obs * e) / np.sum(e)) if np.sum(e) > 0 else float(np.mean(w_obs))
         for _ in range(2):
             ua = self._speed_along(beta)
-            roots_c = wave_frequency_roots(wc, ua, self.p.max_wave_freq_rad_s)
+            roots_c = _at_caustic(wc, ua, wave_frequency_roots(wc, ua, self.p.max_wave_freq_rad_s))
             valid = np.flatnonzero(np.isfinite(roots_c))
             if valid.size == 0:
                 return None
@@ -161,7 +188,8 @@ class FftPart:
                 br = branch
             else:
                 return None
-            roots_k = wave_frequency_roots(w_obs, ua, self.p.max_wave_freq_rad_s)
+            roots_k = _at_caustic(w_obs, ua,
+                                  wave_frequency_roots(w_obs, ua, self.p.max_wave_freq_rad_s))
             om = roots_k[:, br].copy()
             # bins without a root on this branch: the lowest root they have (else dropped)
             missing = ~np.isfinite(om)
@@ -208,9 +236,67 @@ class FftPart:
 
     # -- a component ---------------------------------------------------------------------------
 
-    def component(self, a: int, b: int) -> tuple[WaveComponent | None, FloatArray, bool]:
+    def _peak(self, sl: slice, h: _Hyp) -> tuple[float, float]:
+        """The peak of reading ``h``'s *elevation* spectrum over the wave frequency: the
+        encounter frequency (Hz) and wave frequency (rad/s, on its branch of eq. 6).
+
+        The density ``S(w)`` of a bin is ``A_k^2 |d w_e / d w|`` (its energy over the
+        wave-frequency width of one encounter bin; the velocity spectrum w^2 F^2 S peaks
+        higher): without the Jacobian a following sea's peak is pulled towards eq. 6's
+        maximum, where many wave frequencies share a bin. The peak is the A_k^2-weighted mean
+        encounter frequency of the density's lobe (its smoothed values above half their
+        maximum): less sensitive than the arg max to the scatter of single bins, and for one
+        sinusoid its own bin."""
+        p = self.p
+        f_k = self.sp.f_hz[sl]
+        ua = self._speed_along(h.beta)
+        dens = h.amp2_k * np.nan_to_num(np.abs(1.0 - 2.0 * h.omega_k * ua / G))
+        a2s = smoothed(dens, p.smooth_bins) if f_k.size >= p.smooth_bins else dens
+        if not np.any(a2s > 0):
+            a2s = self.energy[sl]
+        lobe = a2s >= 0.5 * a2s.max()
+        wts = h.amp2_k[lobe] if np.sum(h.amp2_k[lobe]) > 0 else a2s[lobe]
+        f_peak = float(np.sum(f_k[lobe] * wts) / np.sum(wts))
+        roots_pk = _at_caustic(2 * math.pi * f_peak, ua, wave_frequency_roots(
+            2 * math.pi * f_peak, ua, p.max_wave_freq_rad_s))
+        w_pk = float(roots_pk[h.branch]) if np.isfinite(roots_pk[h.branch]) else h.omega_c
+        return f_peak, w_pk
+
+    def _support(self, sl: slice, h: _Hyp, memory: Sequence[Remembered]) -> int:
+        """How many remembered readings of the same sea (:class:`Remembered`) match reading
+        ``h``: the direction within ``memory_dir_tol_deg`` and the wave period (of its peak)
+        within ``memory_period_tol`` as a ratio."""
+        p = self.p
+        w_pk = self._peak(sl, h)[1]
+        if not w_pk > 0:
+            return 0
+        dir_from = (h.beta + self.heading + 180.0) % 360.0
+        log_t = math.log(2.0 * math.pi / w_pk)
+        tol = math.log1p(p.memory_period_tol)
+        return sum(1 for m in memory
+                   if abs(wrap180_scalar(dir_from - m.dir_from_deg)) <= p.memory_dir_tol_deg
+                   and abs(log_t - math.log(m.period_s)) <= tol)
+
+    def _by_memory(self, sl: slice, cands: list[_Hyp],
+                   memory: Sequence[Remembered]) -> _Hyp | None:
+        """The reading of ``cands`` the remembered ones support: more than twice as many of
+        them as any other reading (a wrong decision or two among them do not carry), and at
+        least two; None otherwise."""
+        if len(memory) < 2:
+            return None
+        sup = [self._support(sl, h, memory) for h in cands]
+        i = int(np.argmax(sup))
+        rest = max((x for j, x in enumerate(sup) if j != i), default=0)
+        return cands[i] if sup[i] >= 2 and sup[i] > 2 * rest else None
+
+    def component(self, a: int, b: int, memory: Sequence[Remembered] = ()
+                  ) -> tuple[WaveComponent | None, FloatArray, bool]:
         """The component of bins [a, b): its published reading, per-bin A_k^2 (for Hs), and
-        whether the vertical velocity decided its direction."""
+        whether the vertical velocity decided its direction.
+
+        ``memory``: readings of the same (stationary) sea the vertical velocity decided in
+        earlier windows, which decide the 180-degree and the eq. 6 root ambiguities the data of
+        this window leave open (the estimator's docstring)."""
         sl = slice(a, b)
         p = self.p
         uu, vv, uv = self._corrected(sl, self.w_obs[sl])
@@ -236,36 +322,36 @@ class FftPart:
                 decided = (votes[i_best] >= p.resolve_coherence
                            and votes[i_best] - votes[1 - i_best] >= p.resolve_coherence)
                 best = cands[i_best]
+        dir_basis = "vertical_velocity" if decided else "single_reading"
         if not decided and len(cands) == 2:
-            bow = [h for h in cands if abs(h.beta) >= 90.0]
-            stern = [h for h in cands if abs(h.beta) < 90.0]
-            pick = bow if p.direction_prior == "bow" else stern
-            best = pick[0] if pick else cands[0]
+            remembered = self._by_memory(sl, cands, memory)
+            if remembered is not None:
+                best, dir_basis = remembered, "previous_estimate"
+            else:
+                bow = [h for h in cands if abs(h.beta) >= 90.0]
+                stern = [h for h in cands if abs(h.beta) < 90.0]
+                pick = bow if p.direction_prior == "bow" else stern
+                best = pick[0] if pick else cands[0]
+                dir_basis = "prior"
         other = [h for h in cands if h is not best]
+        # the other roots of eq. 6 in the direction taken
+        roots = [best] + [h2 for br in range(3)
+                          if br != best.branch and np.isfinite(best.roots_c[br])
+                          for h2 in (self._hyp(sl, best.beta, br),) if h2 is not None]
+        branch_basis = "single_root" if best.n_roots <= 1 else "lowest_root"
+        if best.n_roots > 1:
+            remembered = self._by_memory(sl, roots, memory)
+            if remembered is not None:
+                best, branch_basis = remembered, "previous_estimate"
         alts: list[Alternative] = []
         for h in other:
             alts.append(self._alt("180", h))
-        for br in range(3):
-            if br != best.branch and np.isfinite(best.roots_c[br]):
-                h2 = self._hyp(sl, best.beta, br)
-                if h2 is not None:
-                    alts.append(self._alt("branch", h2))
+        for h2 in roots:
+            if h2 is not best:
+                alts.append(self._alt("branch", h2))
         f_k = self.sp.f_hz[sl]
-        e_k = self.energy[sl]
-        # the period: the peak of the *elevation* spectrum (A_k^2; the velocity spectrum
-        # w^2 F^2 S peaks higher): energy-weighted mean encounter frequency of its lobe (the
-        # smoothed A_k^2 above half its maximum), less sensitive than the arg max to the
-        # scatter of single bins
-        a2s = smoothed(best.amp2_k, p.smooth_bins) if b - a >= p.smooth_bins else best.amp2_k
-        if not np.any(a2s > 0):
-            a2s = e_k
-        lobe = a2s >= 0.5 * a2s.max()
-        wts = best.amp2_k[lobe] if np.sum(best.amp2_k[lobe]) > 0 else a2s[lobe]
-        f_peak = float(np.sum(f_k[lobe] * wts) / np.sum(wts))
+        f_peak, w_pk = self._peak(sl, best)
         ua = self._speed_along(best.beta)
-        roots_pk = wave_frequency_roots(2 * math.pi * f_peak, ua, p.max_wave_freq_rad_s)
-        w_pk = float(roots_pk[best.branch]) if np.isfinite(roots_pk[best.branch]) \
-            else best.omega_c
         # eqs. 10-13
         bb = math.radians(best.beta)
         fl = float(response_magnitude(w_pk if p.lag_frequency == "wave" else 2 * math.pi * f_peak,
@@ -296,10 +382,12 @@ class FftPart:
             n_bins=b - a,
             velocity_amplitude_m_s=best.vel_amp,
             branch=BRANCHES[best.branch],
-            following_sea_ambiguous=best.n_roots > 1,
-            direction_ambiguous=not decided and len(cands) == 2,
+            following_sea_ambiguous=branch_basis == "lowest_root",
+            direction_ambiguous=dir_basis == "prior",
             polarisation=pol,
             alternatives=tuple(alts),
+            direction_basis=dir_basis,
+            branch_basis=branch_basis,
         )
         return comp, best.amp2_k, decided
 

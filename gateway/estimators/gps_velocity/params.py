@@ -67,6 +67,12 @@ class GpsVelocityParams:
     resolve_coherence : float
         Quadrature coherence of vertical and along-wave velocity needed to decide the 180 deg
         ambiguity.
+    memory_max_age_s : float
+        How long a component reading the vertical velocity decided serves to decide later
+        windows' ambiguities (the sea taken as stationary that long; 0: never).
+    memory_dir_tol_deg, memory_period_tol : float
+        A remembered reading supports a reading whose direction is within this many degrees of
+        it and whose wave period is within this fraction of its own.
     publish_period_s : float
         An estimate every this many seconds of data, at whole multiples of it (``math.inf``: on
         request only, :meth:`GpsVelocityEstimator.estimate`).
@@ -133,6 +139,9 @@ class GpsVelocityParams:
     encounter_velocity: Literal["water", "ground"] = "water"
     direction_prior: Literal["bow", "stern"] = "bow"
     resolve_coherence: float = 0.3
+    memory_max_age_s: float = 1800.0
+    memory_dir_tol_deg: float = 60.0
+    memory_period_tol: float = 0.35
     publish_period_s: float = 30.0
     max_gap_s: float = 2.0
     margin_s: float | None = None
@@ -184,6 +193,12 @@ class GpsVelocityParams:
             raise ValueError("encounter_velocity must be 'water' or 'ground'")
         if self.direction_prior not in ("bow", "stern"):
             raise ValueError("direction_prior must be 'bow' or 'stern'")
+        if not self.memory_max_age_s >= 0:
+            raise ValueError("memory_max_age_s must be >= 0")
+        if not 0 < self.memory_dir_tol_deg <= 180:
+            raise ValueError("memory_dir_tol_deg must be in (0, 180]")
+        if not self.memory_period_tol > 0:
+            raise ValueError("memory_period_tol must be > 0")
         if not self.publish_period_s > 0:
             raise ValueError("publish_period_s must be > 0 (math.inf: on request only)")
         if not self.max_gap_s >= 0:

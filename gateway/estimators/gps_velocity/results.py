@@ -40,6 +40,29 @@ class Alternative:
 
 
 @dataclass(frozen=True)
+class Remembered:
+    """A component's reading the vertical velocity decided, kept to decide later windows'
+    ambiguities while the sea stays as it was (``memory_max_age_s``).
+
+    ``t_ns`` is the end of its window; ``dir_from_deg`` the true direction the waves came
+    from; ``period_s`` the wave period of its eq. 6 root at the component's centre.
+    """
+
+    t_ns: int
+    dir_from_deg: float
+    period_s: float
+
+
+#: How a component's 180-degree reading was chosen: by the vertical velocity's quadrature
+#: coherence, because only one reading had a root of eq. 6, by a reading the vertical velocity
+#: decided in an earlier window (``memory_max_age_s``), or by ``direction_prior`` (ambiguous)
+DIRECTION_BASES = ("vertical_velocity", "single_reading", "previous_estimate", "prior")
+#: How its root of eq. 6 was chosen: the only plausible one, a period an earlier window's
+#: decided reading supports, or the lowest (ambiguous)
+BRANCH_BASES = ("single_root", "previous_estimate", "lowest_root")
+
+
+@dataclass(frozen=True)
 class WaveComponent:
     """One wave component: a spectral peak of the wave velocity.
 
@@ -67,13 +90,18 @@ class WaveComponent:
     branch : str
         Root of eq. 6 used (:data:`BRANCHES`).
     following_sea_ambiguous : bool
-        Eq. 6 has more than one plausible root here.
+        Eq. 6 has more than one plausible root here and nothing decided between them
+        (``branch_basis`` ``"lowest_root"``).
     direction_ambiguous : bool
-        The 180 deg ambiguity was not decided by the vertical velocity.
+        The 180 deg ambiguity was decided by nothing but ``direction_prior``
+        (``direction_basis`` ``"prior"``).
     polarisation : float
         ``sqrt((C_uu - C_vv)^2 + 4 Re(C_uv)^2) / (C_uu + C_vv)``: 1 for one long-crested wave,
         0 for velocity without a preferred direction.
     alternatives : tuple of Alternative
+    direction_basis, branch_basis : str
+        What chose the direction (:data:`DIRECTION_BASES`) and the root of eq. 6
+        (:data:`BRANCH_BASES`).
     """
 
     period_s: float
@@ -94,6 +122,8 @@ class WaveComponent:
     direction_ambiguous: bool
     polarisation: float
     alternatives: tuple[Alternative, ...] = ()
+    direction_basis: str = ""
+    branch_basis: str = ""
 
     def to_message(self) -> dict[str, Any]:
         """The component's JSON-ready dict (INTERFACES fields first)."""
@@ -110,6 +140,8 @@ class WaveComponent:
             "branch": self.branch,
             "following_sea_ambiguous": self.following_sea_ambiguous,
             "direction_ambiguous": self.direction_ambiguous,
+            "direction_basis": self.direction_basis,
+            "branch_basis": self.branch_basis,
             "polarisation": _num(self.polarisation),
             "alternatives": [a.to_message() for a in self.alternatives],
         }
@@ -148,7 +180,9 @@ class GpsWaveEstimate:
         The heading stayed within ``heading_tol_deg`` over the window.
     flags : tuple of str
         Conditions worth knowing: ``turning``, ``current_unobservable``, ``log_missing``,
-        ``direction_ambiguous``, ``following_sea_ambiguous``, ``vertical_used``.
+        ``direction_ambiguous``, ``following_sea_ambiguous``, ``vertical_used``,
+        ``previous_estimate_used`` (an earlier window's decided reading chose a component's
+        direction or root).
     frequency_hz, velocity_spectrum_m2_s2 : ndarray
         The band's encounter frequencies and per-bin wave-velocity energy ``C_uu + C_vv``
         (``A_k^2`` units, (m/s)^2 per bin), for plots.

@@ -152,12 +152,13 @@ def test_head_sea_amplitude_through_the_lag_at_we() -> None:
 
 def _outrun_reading(e: GpsWaveEstimate) -> tuple[float, float, float]:
     """(amplitude, period, rel_dir_deg) of the outrun reading of the first component: the
-    published one or its "180" alternative (which of the two is published is the 180 deg
-    decision's, not eq. 7's)."""
+    published one or an alternative (which is published is the 180 deg decision's and, this
+    close above eq. 6's maximum, the caustic reading's, not eq. 7's)."""
     c = e.components[0]
     if c.branch == "outrun":
         return c.amplitude_m, c.period_s, c.rel_dir_deg
-    alt = next(x for x in c.alternatives if x.kind == "180" and x.branch == "outrun")
+    alt = min((x for x in c.alternatives if x.branch == "outrun"),
+              key=lambda x: abs(x.rel_dir_deg))
     return alt.amplitude_m, alt.period_s, alt.rel_dir_deg
 
 
@@ -182,11 +183,17 @@ def test_outrun_following_sea_amplitude_through_the_conjugate_lag() -> None:
 def test_outrun_direction_decided_by_the_vertical_velocity_with_a_large_lag() -> None:
     """The same outrun wave: with the lag's phase removed as the hull applied it, the vertical
     velocity decides the 180 deg question (with the conjugate lag it did for T = 5 s, where the
-    phase error is under 90 deg, and failed for T = 20 s)."""
-    args, wd, _, _ = _record(_P, 21, 5.0, 0.0, 2, 0.2)
+    phase error is under 90 deg, and failed for T = 20 s). Its |w_e| is 6 % above eq. 6's
+    maximum, where a spread following sea's energy piles up: the published reading is the
+    caustic's, and the outrun wave stays an alternative in the same direction, flagged."""
+    args, wd, w, _ = _record(_P, 21, 5.0, 0.0, 2, 0.2)
     c = estimate_gps_velocity(*args, params=_P, w_down_m_s=wd).components[0]
-    assert c.branch == "outrun" and not c.direction_ambiguous
+    assert c.direction_basis == "vertical_velocity" and not c.direction_ambiguous
     assert c.rel_dir_deg == pytest.approx(0.0, abs=0.5)
+    assert c.following_sea_ambiguous and c.branch_basis == "lowest_root"
+    out = next(x for x in c.alternatives if x.kind == "branch" and x.branch == "outrun")
+    assert out.rel_dir_deg == pytest.approx(0.0, abs=0.5)
+    assert out.period_s == pytest.approx(2.0 * math.pi / w, rel=5e-3)
 
 
 def test_oblique_sea_both_lags() -> None:
