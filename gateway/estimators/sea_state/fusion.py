@@ -77,17 +77,25 @@ def _disagree(a: float, sa: float, b: float, sb: float, k: float, circular: bool
     return math.isfinite(d) and math.isfinite(s) and d > k * s
 
 
-def _second(figs: list[SourceFigures], ambiguous: list[bool]) -> int:
+def _second(figs: list[SourceFigures], ambiguous: list[bool], values: list[float],
+            previous: float, circular: bool = False) -> int:
     """Of two sources that disagree, the one left out: the ambiguous one when the other is
-    not, else the GPS-velocity estimate (the motion-RAO estimate is the reference its
-    ambiguities are decided by)."""
+    not; else the one further from the previous sea state's value (``previous``: a stationary
+    sea changes less than one estimate strays), when there is one; else the GPS-velocity
+    estimate (the motion-RAO estimate is the reference its ambiguities are decided by)."""
     if ambiguous[0] != ambiguous[1]:
         return 0 if ambiguous[0] else 1
+    if math.isfinite(previous):
+        d = [abs(wrap180_scalar(v - previous)) if circular else abs(v - previous)
+             for v in values]
+        if all(math.isfinite(x) for x in d) and d[0] != d[1]:
+            return 0 if d[0] > d[1] else 1
     return next(i for i, f in enumerate(figs) if f.source == "gps_velocity")
 
 
 def fuse_sea_state(motion: WaveEstimate | None, gps: GpsWaveEstimate | None,
-                   params: SeaStateParams | None = None) -> SeaState | None:
+                   params: SeaStateParams | None = None,
+                   previous: SeaState | None = None) -> SeaState | None:
     """One sea state from a motion-RAO and a GPS-velocity estimate (either may be None).
 
     Parameters
@@ -95,6 +103,10 @@ def fuse_sea_state(motion: WaveEstimate | None, gps: GpsWaveEstimate | None,
     motion : WaveEstimate or None
     gps : GpsWaveEstimate or None
     params : SeaStateParams, optional
+    previous : SeaState, optional
+        The sea state before (:class:`SeaStateFuser` gives its last one, not older than
+        ``previous_max_age_s``): of two sources that disagree, neither ambiguous, the one
+        nearer it is kept.
 
     Returns
     -------
@@ -111,8 +123,9 @@ def fuse_sea_state(motion: WaveEstimate | None, gps: GpsWaveEstimate | None,
     sigma_wp / wp^2``. Two values of a figure further apart than ``disagree_sigmas`` combined
     sigmas are two wave systems, or one estimate astray that its sigma does not cover: one is
     taken alone (weight 1), flagged ``hs_disagree``/``wp_disagree``/``dir_disagree``: the
-    unambiguous one when the other is ambiguous, else the motion-RAO estimate (the reference
-    the GPS ambiguities are decided by). A source whose direction stays ambiguous is left out
+    unambiguous one when the other is ambiguous, else the one nearer ``previous`` (a
+    stationary sea), else the motion-RAO estimate (the reference the GPS ambiguities are
+    decided by). A source whose direction stays ambiguous is left out
     of the direction when the other's is not. The GPS ambiguities are first decided by the
     motion-RAO estimate (:func:`~gateway.estimators.sea_state.sources.resolve_gps`). The
     spectrum is the motion-RAO's scaled by ``(Hs / Hs_motion)^2`` (its shape; its grid), or with
@@ -153,7 +166,7 @@ def fuse_sea_state(motion: WaveEstimate | None, gps: GpsWaveEstimate | None,
                                   p.disagree_sigmas, False):
         # a sigma too small for what one estimate got wrong: not a blend weighted by it
         flags.append("hs_disagree")
-        hss[_second(fs, amb)] = math.nan
+        hss[_second(fs, amb, hss, previous.hs_m if previous else math.nan)] = math.nan
     hs, s_hs, w_hs = inverse_variance(hss, [f.sigma_hs_m for f in fs])
     wps = [f.wp_rad_s for f in fs]
     if len(fs) == 2 and _disagree(wps[0], fs[0].sigma_wp_rad_s, wps[1], fs[1].sigma_wp_rad_s,
@@ -161,7 +174,7 @@ def fuse_sea_state(motion: WaveEstimate | None, gps: GpsWaveEstimate | None,
         # two different peaks (wave systems, or one misread): one of them, not a period
         # between them
         flags.append("wp_disagree")
-        wps[_second(fs, amb)] = math.nan
+        wps[_second(fs, amb, wps, previous.wp_rad_s if previous else math.nan)] = math.nan
     wp, s_wp, w_wp = inverse_variance(wps, [f.sigma_wp_rad_s for f in fs])
     clear = [not f.dir_ambiguous for f in fs]
     use = clear if any(clear) else [True] * len(fs)
@@ -176,7 +189,8 @@ def fuse_sea_state(motion: WaveEstimate | None, gps: GpsWaveEstimate | None,
     if len(fs) == 2 and _disagree(dirs[0], s_dirs[0], dirs[1], s_dirs[1], p.disagree_sigmas,
                                   True):
         flags.append("dir_disagree")  # as wp: no direction between two
-        dirs[_second(fs, amb)] = math.nan
+        dirs[_second(fs, amb, dirs, previous.dir_to_deg if previous else math.nan,
+                     circular=True)] = math.nan
     dir_to, s_dir, w_dir = _circular(dirs, s_dirs)
     weights = {"hs": dict(zip(names, w_hs, strict=True)),
                "wp": dict(zip(names, w_wp, strict=True)),
@@ -243,9 +257,10 @@ class SeaStateFuser:
         self.reset()
 
     def reset(self) -> None:
-        """Forget both sources' estimates."""
+        """Forget both sources' estimates and the last sea state."""
         self.motion: WaveEstimate | None = None
         self.gps: GpsWaveEstimate | None = None
+        self.last: SeaState | None = None
 
     def update(self, *, motion: WaveEstimate | None = None,
                gps: GpsWaveEstimate | None = None) -> SeaState | None:
@@ -272,4 +287,9 @@ class SeaStateFuser:
         m = self.motion if self.motion is not None and \
             t - self.motion.window_end_ns <= max_age else None
         g = self.gps if self.gps is not None and t - self.gps.window_end_ns <= max_age else None
-        return fuse_sea_state(m, g, self.params)
+        prev = self.last if self.last is not None and \
+            t - self.last.window_end_ns <= round(self.params.previous_max_age_s * 1e9) else None
+        out = fuse_sea_state(m, g, self.params, prev)
+        if out is not None:
+            self.last = out
+        return out

@@ -53,6 +53,16 @@ class SeaStateParams:
         constants): its part of the GPS-velocity Hs sigma. With ``vessel.t_lon`` and
         ``t_lat = "auto"`` the processing replaces it by the lag calibration's own relative
         sigma once that is applied (``/waves/lag_calibration``).
+    motion_sigma_rel : float
+        Relative standard deviation of the motion-RAO Hs beyond its sampling variance: the
+        vessel's RAOs (a hydrodynamic code's, at a loading condition), the linear
+        superposition and, under way, the mapping to the wave frequency. Added in quadrature
+        to its Welch sigma (which alone covered 61 % of the S-175's errors at 10 kn within one
+        sigma, not 68 %).
+    previous_max_age_s : float
+        When two sources disagree (``disagree_sigmas``) and neither is ambiguous, the one
+        nearer the previous sea state is kept, if that is not older than this (a sea is taken
+        as stationary that long); otherwise the motion-RAO estimate's. 0: never.
     gamma : float
         JONSWAP peak enhancement of the spectrum given when only the GPS-velocity estimate
         (which has no elevation spectrum) contributes.
@@ -73,6 +83,8 @@ class SeaStateParams:
     resolve_max_deg: float = 90.0
     disagree_sigmas: float = 3.0
     lag_sigma_rel: float = 0.3
+    motion_sigma_rel: float = 0.1
+    previous_max_age_s: float = 600.0
     gamma: float = 3.3
     omega_min_rad_s: float = 0.2
     omega_max_rad_s: float = 2.5
@@ -85,8 +97,9 @@ class SeaStateParams:
             v = getattr(self, name)
             if not (isinstance(v, int | float) and not math.isnan(v) and v > 0):
                 raise ValueError(f"{name} must be a number > 0")
-        if not (0.0 <= self.lag_sigma_rel < math.inf):
-            raise ValueError("lag_sigma_rel must be a number >= 0")
+        for name in ("lag_sigma_rel", "motion_sigma_rel", "previous_max_age_s"):
+            if not (0.0 <= getattr(self, name) < math.inf):
+                raise ValueError(f"{name} must be a number >= 0")
         if not 0.0 <= self.motion_overlap < 1.0:
             raise ValueError("motion_overlap must be in [0, 1)")
         if not self.dir_sigma_max_deg >= self.dir_sigma_floor_deg:

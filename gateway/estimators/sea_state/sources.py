@@ -112,10 +112,11 @@ def motion_figures(e: WaveEstimate, params: SeaStateParams) -> SourceFigures:
     ``var m0 = (2 / nu) (35/18) sum_k S_k^2 dw^2``, ``sigma_Hs = Hs sigma_m0 / (2 m0)``
 
     (``Hs = 4 sqrt(m0)``, Brodtkorb et al. eq. 14a; Bendat & Piersol ch. 8: the random error of
-    a spectral moment, ``1 / (B_s T_r)`` with the statistical bandwidth ``B_s``). The peak
-    frequency is known to one bin, ``sigma_wp = dw`` (the resolution, as Arai et al.'s eq. 12
-    for the GPS), ``sigma_Tp = 2 pi sigma_wp / wp^2``. The direction comes from the phases of
-    the cross-spectra; Bendat & Piersol's random error of a phase,
+    a spectral moment, ``1 / (B_s T_r)`` with the statistical bandwidth ``B_s``), and in
+    quadrature ``motion_sigma_rel Hs`` for what the sampling leaves out (the RAOs, the model).
+    The peak frequency is known to one bin, ``sigma_wp = dw`` (the resolution, as Arai et
+    al.'s eq. 12 for the GPS), ``sigma_Tp = 2 pi sigma_wp / wp^2``. The direction comes from
+    the phases of the cross-spectra; Bendat & Piersol's random error of a phase,
     ``sigma_phi = sqrt(1 - gamma^2) / (|gamma| sqrt(2 n_d))``, with the misfit (the fraction of
     the cross-spectral energy the model leaves unexplained) for ``1 - gamma^2``.
     """
@@ -129,7 +130,8 @@ def motion_figures(e: WaveEstimate, params: SeaStateParams) -> SourceFigures:
     m0 = (e.hs_m / 4.0) ** 2 if math.isfinite(e.hs_m) else math.nan
     if w.size >= 2 and np.any(ok) and m0 > 0:
         var_m0 = 2.0 / nu * _HANN_BIN_CORRELATION * float(np.sum(s[ok] ** 2)) * dw * dw
-        sigma_hs = e.hs_m * math.sqrt(var_m0) / (2.0 * m0)
+        sigma_hs = math.hypot(e.hs_m * math.sqrt(var_m0) / (2.0 * m0),
+                              p.motion_sigma_rel * e.hs_m)
     else:
         sigma_hs = math.nan
     misfit = e.misfit if math.isfinite(e.misfit) else math.nan

@@ -74,13 +74,17 @@ def _gps(components: tuple[WaveComponent, ...], end_ns: int = T0_NS,
 
 
 def test_the_motion_rao_sigma_is_the_welch_chi_square_variance_of_m0() -> None:
-    p = SeaStateParams()
+    p = SeaStateParams(motion_sigma_rel=0.0)
     for k in (1, 4, 16):
         f = motion_figures(_motion(hs_m=2.0, n_windows=k), p)
         # box spectrum: var m0 / m0^2 = (2 / nu) (35/18) / N; sigma_Hs = Hs / 2 sqrt(that)
         want = 2.0 / 2 * math.sqrt(2.0 / welch_dof(k, 0.75) * 35.0 / 18.0 / N_BINS)
         assert f.sigma_hs_m == pytest.approx(want, rel=1e-12)
         assert f.sigma_wp_rad_s == pytest.approx(DW)
+        # the model's part in quadrature (the default: 10 % of Hs)
+        g = motion_figures(_motion(hs_m=2.0, n_windows=k), SeaStateParams())
+        assert g.sigma_hs_m == pytest.approx(math.hypot(want, 0.1 * 2.0), rel=1e-12)
+    p = SeaStateParams()
     # overlapping segments are worth less than independent ones, never more
     assert welch_dof(8, 0.0) == pytest.approx(16.0)
     assert 8.0 < welch_dof(8, 0.75) < 16.0
@@ -245,3 +249,33 @@ def test_bad_params_are_rejected() -> None:
                 {"gamma": 0.5}, {"n_omega": 1}, {"omega_max_rad_s": 0.1}):
         with pytest.raises(ValueError):
             replace(SeaStateParams(), **bad)
+
+
+def test_of_two_that_disagree_the_one_nearer_the_previous_sea_state_is_kept() -> None:
+    """A stationary sea: when the motion-RAO Hs jumps away from the sea state before it and the
+    GPS stays, the GPS is kept; with no previous sea state (or one too old), the motion-RAO
+    estimate, as before."""
+    g = _gps((_component(amplitude_m=1.2),))  # Hs 3.39 m
+    steady = _motion(hs_m=3.4, n_windows=16)
+    astray = _motion(hs_m=6.0, n_windows=16, end_ns=T0_NS + 30_000_000_000)
+    g2 = replace(g, window_end_ns=T0_NS + 30_000_000_000, t_ns=T0_NS + 30_000_000_000)
+    alone = fuse_sea_state(astray, g2)
+    assert alone is not None and "hs_disagree" in alone.flags
+    assert alone.weights["hs"] == {"motion_rao": 1.0, "gps_velocity": 0.0}
+    fuser = SeaStateFuser()
+    first = fuser.update(motion=steady, gps=g)
+    assert first is not None and "hs_disagree" not in first.flags
+    st = fuser.update(motion=astray, gps=g2)
+    assert st is not None and "hs_disagree" in st.flags
+    assert st.weights["hs"] == {"motion_rao": 0.0, "gps_velocity": 1.0}
+    assert st.hs_m == pytest.approx(g.hs_m)
+    # the previous sea state older than previous_max_age_s: not used
+    old = SeaStateFuser(SeaStateParams(previous_max_age_s=10.0))
+    old.update(motion=steady, gps=g)
+    st_old = old.update(motion=astray, gps=g2)
+    assert st_old is not None and st_old.weights["hs"]["motion_rao"] == 1.0
+    # reset forgets it
+    fuser.reset()
+    assert fuser.last is None
+    st_reset = fuser.update(motion=astray, gps=g2)
+    assert st_reset is not None and st_reset.weights["hs"]["motion_rao"] == 1.0
