@@ -109,12 +109,18 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     if args.output is not None:
         out = check_output(args.output, [*args.files, *([args.config] if args.config else [])])
     cfg = load_config(args.config) if args.config else None
+    view = _foxglove_view(args.foxglove) if args.foxglove is not None else None
     try:
         st = replay([Path(f) for f in args.files], out, cfg, speed=speed,
-                    processors_factory=processors_for)
+                    processors_factory=processors_for,
+                    on_records=view.offer if view is not None else None,
+                    on_schema=view.adopt_schema if view is not None else None)
     except OSError as e:  # the output cannot be written (permissions, disk full)
         print(f"gateway replay: {e}", file=sys.stderr)
         return 1
+    finally:
+        if view is not None:
+            view.close()
     for name, t, gap in st.gaps:
         print(f"gap: {name} silent for {gap:.1f} s before {iso_utc(t)}", file=sys.stderr)
     for what in st.truncated:
@@ -125,6 +131,30 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     for what in st.damaged:
         print(f"damaged: {what}; the rest replayed", file=sys.stderr)
     return 0
+
+
+def _foxglove_view(spec: str) -> Any:
+    """``--foxglove [BIND:]PORT``: a started Foxglove live view on a thread of its own (exit 2
+    for a bad value or a port that cannot be had, before anything is read)."""
+    from gateway.config import host_problem
+    from gateway.outputs.foxglove_ws import ThreadedFoxglove
+
+    bind, _, port_text = spec.rpartition(":")
+    bind = bind.strip("[]") or "127.0.0.1"
+    why = host_problem(bind)
+    if not port_text.isdigit() or not 0 <= int(port_text) <= 65535 or why:
+        raise ConfigError("<command line>", "--foxglove",
+                          why or f"must be PORT or BIND:PORT with a port 0..65535 (got {spec!r})")
+    view = ThreadedFoxglove(bind=bind, port=int(port_text))
+    try:
+        view.start()
+    except OSError as e:
+        raise ConfigError("<command line>", "--foxglove", f"cannot serve on {spec}: {e}"
+                          ) from None
+    print(f"gateway replay: live view on {view.out.url} (Foxglove or Lichtblick: Open "
+          "connection > Foxglove WebSocket; layout config/foxglove/gateway-layout.json)",
+          file=sys.stderr, flush=True)
+    return view
 
 
 def _cmd_import(args: argparse.Namespace) -> int:
@@ -153,8 +183,13 @@ def _cmd_demo(args: argparse.Namespace) -> int:
         rec = Path(args.recordings).resolve()
         rec.mkdir(parents=True, exist_ok=True)
         return run_fast(args.sim_duration, rec, underway=args.underway)
+    if not -1 <= args.foxglove_port <= 65535:
+        raise ConfigError("<command line>", "--foxglove-port", "must be -1 (none) or 0..65535 "
+                          f"(got {args.foxglove_port})")
     return _run_loop(run_demo(duration_s=args.duration, recordings=args.recordings,
-                              underway=args.underway))
+                              underway=args.underway,
+                              foxglove_port=None if args.foxglove_port < 0
+                              else args.foxglove_port))
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
@@ -199,6 +234,10 @@ def build_parser() -> argparse.ArgumentParser:
     pace.add_argument("--speed", type=float, default=None, metavar="X",
                       help="paced at X times real time; a silence or jump in the recording "
                            "longer than the gap threshold (5 s) is a gap, waited for 5/X s only")
+    rp.add_argument("--foxglove", default=None, metavar="[BIND:]PORT",
+                    help="also serve the replayed records as a Foxglove live view (the "
+                         "foxglove output: ws://127.0.0.1:PORT by default); with --speed X "
+                         "the recording is watched at that pace")
     rp.set_defaults(func=_cmd_replay)
 
     im = sub.add_parser("import", help="timestamped logs of other tools (OpenRVDAS lines, "
@@ -228,6 +267,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "a minute")
     d.add_argument("--sim-duration", type=float, default=2700.0, metavar="S",
                    help="with --fast: seconds to simulate (default 2700: DP, then a transit)")
+    d.add_argument("--foxglove-port", type=int, default=8765, metavar="PORT",
+                   help="live: the Foxglove live view's port on 127.0.0.1 (default 8765; 0 "
+                        "picks a free one; -1 none)")
     d.add_argument("--underway", action="store_true",
                    help="a leg under way instead (config/sim/underway.toml: 5 m/s in head, beam "
                         "and following swell), the motion-RAO estimator fed at every speed")

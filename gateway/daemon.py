@@ -430,7 +430,8 @@ class Gateway:
         # up in __init__, and nothing else has been opened yet (no recording file, no device).
         # Before, the OSError escaped after the recorder had opened its file: a traceback and
         # exit 1.
-        _raise_fd_limit(sum(int(o.max_clients) for o in self.outputs)
+        # an output's descriptors: one a client, unless it says otherwise (foxglove: three)
+        _raise_fd_limit(sum(int(getattr(o, "descriptors", o.max_clients)) for o in self.outputs)
                         + FD_HEADROOM)
         try:
             for i, out in enumerate(self.outputs):

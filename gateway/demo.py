@@ -298,17 +298,31 @@ def _config_text(sc: Scenario, run_dir: str | Path, recordings: Path, underway: 
     return text + "\n[motion_rao]\nunderway = true\n" if underway else text
 
 
-async def run_live(duration_s: float | None, recordings: Path, underway: bool = False) -> int:
+#: The Foxglove live view of the demo: the ``foxglove`` output's default port.
+FOXGLOVE_PORT = 8765
+#: The layout shipped for it (``config/foxglove/``), named in what the demo prints.
+FOXGLOVE_LAYOUT = "config/foxglove/gateway-layout.json"
+
+
+async def run_live(duration_s: float | None, recordings: Path, underway: bool = False,
+                   foxglove_port: int | None = FOXGLOVE_PORT) -> int:
     from gateway.sim.runner import SimRunner
 
     sc = _scenario(underway)
     with tempfile.TemporaryDirectory(prefix="gateway-demo-") as tmp:
         text = _config_text(sc, tmp, recordings, underway).replace(
             "[record]", '[record]\nprefix = "demo"', 1)
+        if foxglove_port is not None:
+            # the live view in Foxglove beside the terminal's (loopback, the output's default)
+            text += f'\n[[outputs]]\nkind = "foxglove"\nport = {foxglove_port}\n'
         cfg = parse_config(text, "<demo>", base=Path.cwd())
         latest = Latest()
         view = LiveView(latest)
         gw = Gateway(cfg, on_status=view)
+        for out in gw.outputs:
+            if hasattr(out, "any_port_if_busy"):
+                # another demo or gateway holds the port: a free one instead (printed when ready)
+                out.any_port_if_busy = True
         gw.records.subscribe("demo-view", latest.offer)
         loop = asyncio.get_running_loop()
 
@@ -331,8 +345,16 @@ async def run_live(duration_s: float | None, recordings: Path, underway: bool = 
         if duration_s is not None:
             loop.call_later(duration_s, stop.set)
         view.start()
+
+        def ready() -> None:
+            for out in gw.outputs:
+                url = getattr(out, "url", None)
+                if isinstance(url, str):
+                    view.print(f"live view in Foxglove or Lichtblick: Open connection > Foxglove "
+                               f"WebSocket > {url}; layout {FOXGLOVE_LAYOUT}")
+
         try:
-            await gw.run(stop)
+            await gw.run(stop, on_ready=ready)
         finally:
             view.stop()
             runner.stop()
@@ -373,7 +395,7 @@ def run_fast(sim_duration_s: float, recordings: Path, underway: bool = False) ->
 
 
 async def run_demo(duration_s: float | None = None, recordings: str = "recordings",
-                   underway: bool = False) -> int:
+                   underway: bool = False, foxglove_port: int | None = FOXGLOVE_PORT) -> int:
     rec_dir = Path(recordings).resolve()
     rec_dir.mkdir(parents=True, exist_ok=True)
-    return await run_live(duration_s, rec_dir, underway)
+    return await run_live(duration_s, rec_dir, underway, foxglove_port)

@@ -39,9 +39,10 @@ from __future__ import annotations
 
 import sys
 import time
-from collections.abc import Callable, Container, Sequence
+from collections.abc import Callable, Container, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from gateway import __version__
 from gateway.bus import Bus
@@ -339,8 +340,13 @@ def replay(paths: Sequence[Path], out: Path | None, cfg: GatewayConfig | None = 
            speed: float | None = None, progress: bool | None = None,
            processors_factory: Callable[[GatewayConfig], Sequence[Processor]] | None = None,
            on_records: Callable[[Sequence[Record]], object] | None = None,
+           on_schema: Callable[[str, Mapping[str, Any] | None], object] | None = None,
            ) -> ReplayStats:
     """Run a replay; see the module docstring. ``speed`` None is as fast as possible.
+
+    ``on_records`` gets every batch written to OUT; ``on_schema`` the name and stored body of
+    each copied message's schema, before the message (a live view, ``--foxglove``, advertises
+    a topic copied through with the schema its input stored, as OUT does).
 
     Raises
     ------
@@ -413,8 +419,11 @@ def replay(paths: Sequence[Path], out: Path | None, cfg: GatewayConfig | None = 
                 # a duration it cannot take.
                 while (delay := due - time.perf_counter()) > 0:
                     time.sleep(min(delay, 1.0))
-            if writer is not None and not m.topic.startswith("/raw/"):
-                writer.adopt_schema(m.schema, m.channel.schema)
+            if not m.topic.startswith("/raw/"):
+                if writer is not None:
+                    writer.adopt_schema(m.schema, m.channel.schema)
+                if on_schema is not None:
+                    on_schema(m.schema, m.channel.schema)
             rp.feed(m)
             if show:
                 now = time.perf_counter()

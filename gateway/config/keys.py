@@ -282,6 +282,15 @@ OUTPUTS: Mapping[str, tuple[Key, ...]] = {
             doc="`tcp_json`: clients served at once; more are refused and counted (`refused` in "
             "the status)"),
     ),
+    "foxglove": (
+        Key("outputs[foxglove]", "port", int, 8765, Bound(0, 65535)),  # 0: the OS picks one
+        Key("outputs[foxglove]", "bind", str, "127.0.0.1"),
+        Key("outputs[foxglove]", "topics", list, None),
+        Key("outputs[foxglove]", "queue_size", int, 1000,
+            Bound(1, 1_000_000, "messages per viewer")),
+        # three descriptors a viewer (its socket, the relay's to the SDK server, the SDK's end)
+        Key("outputs[foxglove]", "max_clients", int, 16, Bound(1, 1024, "viewers")),
+    ),
 }
 
 

@@ -11,6 +11,9 @@ the peers do). One row of :data:`OUTPUTS` adds a kind; each says how many client
   the IEC 61162-450 ``UdPbC`` header and tag block when ``iec61162_450 = true``.
 - ``tcp_json``: newline-delimited JSON over TCP, one object per record, to at most
   ``max_clients`` clients at once.
+- ``foxglove``: a Foxglove WebSocket server (``foxglove-sdk``) of the recorded topics with their
+  recorded JSON schemas, the GPS position (``foxglove.LocationFix``) and the hull's attitude
+  (``foxglove.FrameTransform``), behind a relay that bounds and counts per viewer.
 """
 
 from __future__ import annotations
@@ -18,12 +21,14 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from typing import Any
 
+from gateway.outputs.foxglove_ws import FoxgloveOutput
 from gateway.outputs.tcp_json import TcpJsonOutput
 from gateway.outputs.udp_nmea import UdpNmeaOutput
 
 OUTPUTS: Mapping[str, Callable[..., Any]] = {
     "udp_nmea": UdpNmeaOutput,
     "tcp_json": TcpJsonOutput,
+    "foxglove": FoxgloveOutput,
 }
 
-__all__ = ["OUTPUTS", "TcpJsonOutput", "UdpNmeaOutput"]
+__all__ = ["OUTPUTS", "FoxgloveOutput", "TcpJsonOutput", "UdpNmeaOutput"]

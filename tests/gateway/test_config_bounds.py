@@ -46,6 +46,9 @@ address = "127.0.0.1"
 [[outputs]]
 kind = "tcp_json"
 {tcp}
+[[outputs]]
+kind = "foxglove"
+{fox}
 """
 
 #: Where each key of the table goes in BASE, and the dotted key its error names.
@@ -62,6 +65,9 @@ PLACES = {
     "outputs[tcp_json].port": ("tcp", "outputs[1].port"),
     "outputs[tcp_json].queue_size": ("tcp", "outputs[1].queue_size"),
     "outputs[tcp_json].max_clients": ("tcp", "outputs[1].max_clients"),
+    "outputs[foxglove].port": ("fox", "outputs[2].port"),
+    "outputs[foxglove].queue_size": ("fox", "outputs[2].queue_size"),
+    "outputs[foxglove].max_clients": ("fox", "outputs[2].max_clients"),
 }
 # vessel.rao_ulen and rao_speed_index need a WAMIT / ShipX file: tests/gateway/test_config.py
 KEYS = sorted(k for k in NUMBERS if not k.startswith("vessel."))
@@ -73,7 +79,7 @@ def _text(key: str, value: float) -> tuple[str, str]:
     name = key.rsplit(".", 1)[1]
     rendered = repr(value) if isinstance(value, float) else str(value)
     fill = {k: "" for k in ("s0", "n2k", "mav", "sync", "record", "status")}
-    fill |= {"udp": "port = 60001", "tcp": "port = 0"}  # required: replaced by a port key
+    fill |= {"udp": "port = 60001", "tcp": "port = 0", "fox": ""}  # tcp, udp: port required
     line = f"lever_arm = [{rendered}, 0.0, 0.0]" if name == "lever_arm" else \
         f"{name} = {rendered}"
     fill[slot] = line if name == "port" else (fill[slot] + "\n" + line).strip()
@@ -158,7 +164,7 @@ def test_toml_the_parser_chokes_on_is_a_config_error(text: str, reason: str) -> 
 
 def test_a_long_wrong_value_is_quoted_short() -> None:
     text = BASE.format(s0="", n2k="", mav="", sync="", record="", status="",
-                       udp="port = 1", tcp="port = 0")
+                       udp="port = 1", tcp="port = 0", fox="")
     text = text.replace('name = "s0"', 'name = "' + "s" * 100_000 + '"', 1)
     text = text.replace('port = "/dev/ttyUSB0"', "port = [" + "1, " * 10_000 + "1]", 1)
     with pytest.raises(ConfigError) as ei:
