@@ -15,14 +15,13 @@ import asyncio
 import contextlib
 import errno
 import logging
-import socket
 import threading
-from collections import deque
 from collections.abc import Mapping, Sequence
 from typing import Any, cast
 
 import foxglove
 
+from gateway.outputs._clients import Backlog, ClientSet, accepted, wanted
 from gateway.outputs.foxglove_frames import (
     FOXGLOVE_SCHEMAS,
     LOCATION_TOPIC,
@@ -105,21 +104,16 @@ class _Viewer(asyncio.Protocol):
         self._response_done = False
         self._dropping = False  # the current fragmented data message is being dropped
         self._in_data = False  # inside a fragmented data message
-        self._written_bytes = 0
-        self._marks: deque[tuple[int, int]] = deque()  # (end offset, data messages)
-        self._waiting = 0
+        self._backlog = Backlog()  # counts data messages only
 
     # -- the viewer's side -----------------------------------------------------------------
 
     def connection_made(self, transport: asyncio.BaseTransport) -> None:
         self.transport = cast(asyncio.Transport, transport)
-        peer = self.transport.get_extra_info("peername")
-        self.peer = f"{peer[0]}:{peer[1]}" if isinstance(peer, tuple) else str(peer)
-        sock = self.transport.get_extra_info("socket")
-        if sock is not None:
-            with contextlib.suppress(OSError, AttributeError):
-                sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, SEND_BUFFER_BYTES)
-        if not self.out._connected(self):
+        self.peer = accepted(self.transport, SEND_BUFFER_BYTES)
+        # none while the SDK's server is stopped (the output closing): nothing to relay it to
+        cap = self.out.max_clients if self.out._sdk is not None else 0
+        if not self.out._viewers.add(self, cap):
             return
         loop = asyncio.get_running_loop()
         self.out._tasks.add(task := loop.create_task(self._connect_upstream()))
@@ -160,7 +154,7 @@ class _Viewer(asyncio.Protocol):
 
     def connection_lost(self, exc: Exception | None) -> None:
         self.upstream_abort()
-        self.out._lost(self)
+        self.out._viewers.lost(self)
 
     def abort(self) -> None:
         """Drop the viewer and its upstream at once."""
@@ -182,21 +176,15 @@ class _Viewer(asyncio.Protocol):
     def waiting(self) -> int:
         """Data messages written to the transport that the kernel has not taken yet."""
         assert self.transport is not None
-        taken = self._written_bytes - self.transport.get_write_buffer_size()
-        marks = self._marks
-        while marks and marks[0][0] <= taken:
-            self._waiting -= marks.popleft()[1]
-        return self._waiting
+        return self._backlog.waiting(self.transport.get_write_buffer_size())
 
     def _write(self, chunk: bytes, data_messages: int) -> None:
         # bytes, never a view of the receive buffer: uvloop keeps what it could not send at once
         # by reference, and the buffer is resized after each read
         assert self.transport is not None
         self.transport.write(chunk)
-        self._written_bytes += len(chunk)
+        self._backlog.wrote(len(chunk), data_messages)
         if data_messages:
-            self._marks.append((self._written_bytes, data_messages))
-            self._waiting += data_messages
             self.sent += data_messages
             self.out.sent += data_messages
 
@@ -306,10 +294,8 @@ class FoxgloveOutput:
         self.max_clients = max(1, max_clients)
         #: descriptors per viewer: its socket, the relay's to the SDK and the SDK's end of it
         self.descriptors = 3 * self.max_clients
-        self.clients: set[_Viewer] = set()
         self.sent = 0
         self.dropped = 0
-        self.refused = 0
         self.disconnected_slow = 0
         self.logged = 0
         #: a port in use is no error: a free one is taken instead (``gateway demo``)
@@ -322,8 +308,17 @@ class FoxgloveOutput:
         self._heading_deg: float | None = None
         self._heading_from_nav = False
         self._tasks: set[asyncio.Task[None]] = set()
-        self._all_gone = asyncio.Event()
-        self._all_gone.set()
+        self._viewers: ClientSet[_Viewer] = ClientSet(log, "foxglove", "viewer", "messages")
+
+    @property
+    def clients(self) -> set[_Viewer]:
+        """The viewers connected now."""
+        return self._viewers.members
+
+    @property
+    def refused(self) -> int:
+        """Connections refused, past :attr:`max_clients` or while the SDK is not serving."""
+        return self._viewers.refused
 
     @property
     def url(self) -> str:
@@ -332,34 +327,7 @@ class FoxgloveOutput:
         host = f"[{host}]" if ":" in host else host
         return f"ws://{host}:{self.port}"
 
-    def _wanted(self, topic: str) -> bool:
-        if self.topics is None:
-            return not topic.startswith("/raw/")
-        return topic.startswith(self.topics)
-
     # -- viewers ---------------------------------------------------------------------------
-
-    def _connected(self, v: _Viewer) -> bool:
-        assert v.transport is not None
-        if len(self.clients) >= self.max_clients or self._sdk is None:
-            self.refused += 1
-            if self.refused == 1 or self.refused % 1000 == 0:
-                log.warning("foxglove: %d viewers already; refused %s (%d refused so far)",
-                            len(self.clients), v.peer, self.refused)
-            v.transport.abort()
-            return False
-        self.clients.add(v)
-        self._all_gone.clear()
-        log.info("foxglove: viewer %s connected", v.peer)
-        return True
-
-    def _lost(self, v: _Viewer) -> None:
-        if v in self.clients:
-            self.clients.discard(v)
-            if not self.clients:
-                self._all_gone.set()
-            log.info("foxglove: viewer %s left (%d messages sent, %d dropped)", v.peer, v.sent,
-                     v.dropped)
 
     async def _open_upstream(self, v: _Viewer) -> tuple[asyncio.BaseTransport, _Upstream]:
         loop = asyncio.get_running_loop()
@@ -415,7 +383,7 @@ class FoxgloveOutput:
                     self._send(ch, frame_transform(r.log_time_ns, roll, pitch,  # type: ignore[arg-type]
                                                    self._heading_deg, heave),  # type: ignore[arg-type]
                                r.log_time_ns)
-            if not self._wanted(topic):
+            if not wanted(self.topics, topic):
                 continue
             ch = self._channels.get(topic) or self._channel(
                 topic, r.schema, schema_data(r.schema, self._bodies))
@@ -461,11 +429,9 @@ class FoxgloveOutput:
 
     def stats(self) -> dict[str, object]:
         """Totals, and per connected viewer (``host:port``) data messages sent and dropped."""
-        return {"clients": len(self.clients), "sent": self.sent, "dropped": self.dropped,
-                "refused": self.refused, "disconnected_slow": self.disconnected_slow,
-                "channels": len(self._channels),
-                "per_client": {v.peer: {"sent": v.sent, "dropped": v.dropped}
-                               for v in self.clients}}
+        return self._viewers.stats(self.sent, self.dropped,
+                                   disconnected_slow=self.disconnected_slow,
+                                   channels=len(self._channels))
 
     async def close(self) -> None:
         """Stop listening, give the viewers what is pending, close every connection within about
@@ -479,18 +445,10 @@ class FoxgloveOutput:
             # closes closes its viewer once what is buffered is sent (no reset, no SDK error)
             self._sdk.stop()  # returns within milliseconds, whatever its clients do
             self._sdk = None
-        if self.clients:
-            with contextlib.suppress(TimeoutError):
-                await asyncio.wait_for(self._all_gone.wait(), CLOSE_GRACE_S)
-        for v in list(self.clients):
-            v.abort()  # a viewer that does not read never lets its buffer drain: abandoned
-        if self.server is not None:
-            with contextlib.suppress(Exception, TimeoutError):
-                await asyncio.wait_for(self.server.wait_closed(), CLOSE_GRACE_S)
+        await self._viewers.grace_then_abort(self.server, _Viewer.abort, CLOSE_GRACE_S)
         self._context = None
         self._channels.clear()
-        self.clients.clear()
-        self._all_gone.set()
+        self._viewers.clear()
 
 
 class ThreadedFoxglove:

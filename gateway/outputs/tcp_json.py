@@ -15,13 +15,11 @@ buffer-size check and one ``write`` per flush.
 from __future__ import annotations
 
 import asyncio
-import contextlib
 import logging
-import socket
-from collections import deque
 from collections.abc import Sequence
 from typing import cast
 
+from gateway.outputs._clients import Backlog, ClientSet, accepted, wanted
 from gateway.recording import encode_message
 from gateway.samples import Record
 
@@ -41,8 +39,7 @@ SEND_BUFFER_BYTES = 256 * 1024
 
 class _Client(asyncio.Protocol):
     """One connection. Lines handed to its transport and not yet taken by the kernel are the
-    client's queue: ``_marks`` remembers where each write ends, so that the number of lines still
-    waiting is known from ``get_write_buffer_size()`` without a task or a callback per write."""
+    client's queue (its :class:`~gateway.outputs._clients.Backlog`)."""
 
     def __init__(self, out: TcpJsonOutput) -> None:
         self.out = out
@@ -51,21 +48,13 @@ class _Client(asyncio.Protocol):
         self.sent = 0
         self.dropped = 0
         self.ignored_bytes = 0
-        self._written_bytes = 0
-        self._marks: deque[tuple[int, int]] = deque()  # (end offset in _written_bytes, lines)
-        self._waiting = 0
+        self._backlog = Backlog()
 
     def connection_made(self, transport: asyncio.BaseTransport) -> None:
         # a stream transport (uvloop's do not derive from asyncio's classes)
         self.transport = cast(asyncio.Transport, transport)
-        peer = self.transport.get_extra_info("peername")
-        self.peer = f"{peer[0]}:{peer[1]}" if isinstance(peer, tuple) else str(peer)
-        sock = self.transport.get_extra_info("socket")
-        if sock is not None:
-            # the kernel's share of a client's backlog bounded too (autotuned, it reaches MBs)
-            with contextlib.suppress(OSError, AttributeError):
-                sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, SEND_BUFFER_BYTES)
-        self.out._connected(self)
+        self.peer = accepted(self.transport, SEND_BUFFER_BYTES)
+        self.out._clients.add(self, self.out.max_clients)
 
     def data_received(self, data: bytes) -> None:
         # read (so that the client's sends never fill our receive buffer) and ignored
@@ -77,23 +66,22 @@ class _Client(asyncio.Protocol):
         return True
 
     def connection_lost(self, exc: Exception | None) -> None:
-        self.out._lost(self)
+        self.out._clients.lost(self)
 
     def waiting(self) -> int:
         """Lines written to the transport that the kernel has not taken yet."""
         assert self.transport is not None
-        taken = self._written_bytes - self.transport.get_write_buffer_size()
-        marks = self._marks
-        while marks and marks[0][0] <= taken:
-            self._waiting -= marks.popleft()[1]
-        return self._waiting
+        return self._backlog.waiting(self.transport.get_write_buffer_size())
+
+    def abort(self) -> None:
+        """End the connection at once, whatever is still buffered for it."""
+        assert self.transport is not None
+        self.transport.abort()
 
     def write(self, chunk: bytes, lines: int) -> None:
         assert self.transport is not None
         self.transport.write(chunk)
-        self._written_bytes += len(chunk)
-        self._marks.append((self._written_bytes, lines))
-        self._waiting += lines
+        self._backlog.wrote(len(chunk), lines)
         self.sent += lines
 
 
@@ -127,44 +115,23 @@ class TcpJsonOutput:
         self.topics = tuple(topics) if topics else None
         self.queue_size = max(1, queue_size)
         self.max_clients = max(1, max_clients)
-        self.clients: set[_Client] = set()
         self.server: asyncio.Server | None = None
         self.sent = 0
         self.dropped = 0
-        self.refused = 0
+        self._clients: ClientSet[_Client] = ClientSet(log, "tcp_json", "client", "lines")
         self._pending: list[bytes] = []
         self._timer: asyncio.TimerHandle | None = None
         self._loop: asyncio.AbstractEventLoop | None = None
-        self._all_gone = asyncio.Event()
-        self._all_gone.set()
 
-    def _wanted(self, topic: str) -> bool:
-        if self.topics is None:
-            return not topic.startswith("/raw/")
-        return topic.startswith(self.topics)
+    @property
+    def clients(self) -> set[_Client]:
+        """The clients connected now."""
+        return self._clients.members
 
-    # -- connections --------------------------------------------------------------------------
-
-    def _connected(self, c: _Client) -> None:
-        assert c.transport is not None
-        if len(self.clients) >= self.max_clients:
-            self.refused += 1
-            if self.refused == 1 or self.refused % 1000 == 0:
-                log.warning("tcp_json: %d clients already; refused %s (%d refused so far)",
-                            len(self.clients), c.peer, self.refused)
-            c.transport.abort()  # the descriptor is freed at once, nothing was sent
-            return
-        self.clients.add(c)
-        self._all_gone.clear()
-        log.info("tcp_json: client %s connected", c.peer)
-
-    def _lost(self, c: _Client) -> None:
-        if c in self.clients:
-            self.clients.discard(c)
-            if not self.clients:
-                self._all_gone.set()
-            log.info("tcp_json: client %s left (%d lines sent, %d dropped)", c.peer, c.sent,
-                     c.dropped)
+    @property
+    def refused(self) -> int:
+        """Connections refused, past :attr:`max_clients`."""
+        return self._clients.refused
 
     # -- records ------------------------------------------------------------------------------
 
@@ -174,7 +141,7 @@ class TcpJsonOutput:
         lines = [encode_message({"topic": r.topic, "log_time_ns": r.log_time_ns,
                                  "publish_time_ns": r.publish_time_ns,
                                  "message": r.message}) + b"\n"
-                 for r in batch if self._wanted(r.topic)]
+                 for r in batch if wanted(self.topics, r.topic)]
         if not lines:
             return True
         room = self.queue_size - len(self._pending)
@@ -224,10 +191,7 @@ class TcpJsonOutput:
 
     def stats(self) -> dict[str, object]:
         """Totals, and per connected client (``host:port``) lines sent and dropped."""
-        return {"clients": len(self.clients), "sent": self.sent, "dropped": self.dropped,
-                "refused": self.refused,
-                "per_client": {c.peer: {"sent": c.sent, "dropped": c.dropped}
-                               for c in self.clients}}
+        return self._clients.stats(self.sent, self.dropped)
 
     async def close(self) -> None:
         """Stop listening, give the clients what is pending, and close every connection within
@@ -240,16 +204,6 @@ class TcpJsonOutput:
         for c in list(self.clients):
             assert c.transport is not None
             c.transport.close()  # sends what is buffered, then closes
-        if self.clients:
-            with contextlib.suppress(TimeoutError):
-                await asyncio.wait_for(self._all_gone.wait(), CLOSE_GRACE_S)
-        for c in list(self.clients):
-            # a client that does not read never lets its buffer drain: abandoned
-            assert c.transport is not None
-            c.transport.abort()
-        if self.server is not None:
-            with contextlib.suppress(Exception, TimeoutError):
-                await asyncio.wait_for(self.server.wait_closed(), CLOSE_GRACE_S)
-        self.clients.clear()
-        self._all_gone.set()
+        await self._clients.grace_then_abort(self.server, _Client.abort, CLOSE_GRACE_S)
+        self._clients.clear()
 
