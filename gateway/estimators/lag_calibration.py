@@ -83,7 +83,9 @@ class LagCalibrationParams:
         A motion-RAO estimate resting on fewer Welch segments (``n_windows``) counts in
         proportion (an immature reference spectrum).
     min_weight : float
-        Independent windows (segments of new data) needed before a result is ``valid``.
+        Independent FFT segments of new data (``n_fft`` samples each) needed before a result is
+        ``valid``: a GPS window of ``n_avg`` half-overlapping segments spans ``(n_avg + 1) / 2``
+        of them.
     max_offset_s : float
         The two estimates' windows must end within this of each other.
     max_speed_change_m_s : float
@@ -152,7 +154,8 @@ class LagCalibration:
         The data resolve ``T_lon`` and ``T_lat`` separately (``sigma(ln(T_lon / T_lat)) <=
         max_split_sigma``); False: both are the common T.
     valid : bool
-        Enough independent windows and an optimum inside the search range.
+        Enough independent segments of data (``min_weight``) and an optimum inside the search
+        range.
     n_windows : int
         Windows that contributed since the last reset.
     weight : float
@@ -416,6 +419,7 @@ class LagCalibrator:
         self._cost = np.zeros((n, n))
         self._cost_common = np.zeros(n)  # the total's cost, T_lon = T_lat
         self._weight = 0.0
+        self._segments = 0.0  # the weight in FFT segments of new data (min_weight)
         self._sens_w = 0.0  # weighted |d ln|F|^2 / d ln T| at the bins (the scale term)
         self._disp = 0.0  # weighted residual dispersion
         self._n = 0
@@ -485,6 +489,9 @@ class LagCalibrator:
         self._cost = self._cost * decay + new * cost
         self._cost_common = self._cost_common * decay + new * common
         self._weight = self._weight * decay + new
+        # spectra_dof is 2 n_avg: the window spans (n_avg + 1) / 2 segments
+        n_avg = gps.spectra_dof / 2.0 if math.isfinite(gps.spectra_dof) else 1.0
+        self._segments = self._segments * decay + new * max(1.0, (n_avg + 1.0) / 2.0)
         self._sens_w = self._sens_w * decay + new * sens
         self._disp = self._disp * decay + new * disp
         self._speed_w = self._speed_w * decay + new * speed
@@ -691,9 +698,9 @@ class LagCalibrator:
         bound = at_bound_c if not split else at_bound
         if bound:
             flags.append("at_bound")
-        if self._weight < p.min_weight:
+        if self._segments < p.min_weight:
             flags.append("few_windows")
-        valid = not bound and self._weight >= p.min_weight and math.isfinite(s_lon)
+        valid = not bound and self._segments >= p.min_weight and math.isfinite(s_lon)
         return LagCalibration(t_ns=int(t_ns), t_lon_s=t_lon, t_lat_s=t_lat, sigma_t_lon_s=s_lon,
                               sigma_t_lat_s=s_lat, t_common_s=t_c, sigma_t_common_s=sig_c,
                               split=split, valid=valid, n_windows=self._n, weight=self._weight,

@@ -183,16 +183,21 @@ def test_check_config_exits_2_naming_the_key(tmp_path: Path, extra: str, key: st
 
 @pytest.fixture(scope="module")
 def sim(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
-    """The demo simulated offline for 300 s and replayed with its own config: both
-    estimators publish, the GPS-velocity estimate once (at 70 s), fused again at 80 and 90 s
-    while it is newest."""
+    """The demo simulated offline for 300 s and replayed with its own config but one FFT
+    segment for the GPS-velocity estimator (the paper's; its default three would need 512 s):
+    both estimators publish, the GPS-velocity estimate once (at 70 s), fused again at 80 and
+    90 s while it is newest."""
     tmp = tmp_path_factory.mktemp("sea_state_keys")
     rec, out = tmp / "sim.mcap", tmp / "base.mcap"
     r = _gateway("simulate", "--offline", str(rec), "--duration", "300", cwd=tmp)
     assert r.returncode == 0, r.stderr
-    r = _gateway("replay", str(rec), "--fast", "-o", str(out), cwd=tmp)
-    assert r.returncode == 0, r.stderr
     text = read_file_metadata(rec)["gateway.config"]["toml"]
+    assert text.count("[gps_velocity]\n") == 1
+    text = text.replace("[gps_velocity]\n", "[gps_velocity]\nn_avg = 1\n")
+    cfg = tmp / "base.toml"
+    cfg.write_text(text)
+    r = _gateway("replay", str(rec), "--fast", "-o", str(out), "-c", str(cfg), cwd=tmp)
+    assert r.returncode == 0, r.stderr
     return {"tmp": tmp, "rec": rec, "text": text, "base": _waves(out)}
 
 

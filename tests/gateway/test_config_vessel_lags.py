@@ -273,7 +273,8 @@ def test_the_vessel_lags_reach_the_estimator(tmp_path: Path) -> None:
                      .replace(f"t_lat = {TWO_PI!r}", f"t_lat = {t_s!r}"))
         configs[t_s] = p
     rec = tmp_path / "sim.mcap"
-    r = _gateway("simulate", "--offline", str(rec), "-c", str(sc_path), "--duration", "600",
+    # the GPS-velocity window (3 segments, 512 s) and its margin: 632 s to the first estimate
+    r = _gateway("simulate", "--offline", str(rec), "-c", str(sc_path), "--duration", "900",
                  "-g", str(configs[TWO_PI]), cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     hs: dict[float, list[float]] = {}

@@ -11,10 +11,11 @@ from dataclasses import dataclass, replace
 from typing import Any, Literal
 
 PRESETS: dict[str, dict[str, float | int]] = {
-    "paper-1hz": {"fs_hz": 1.0, "n_fft": 256},  # Table 3, experiment
-    "paper-5hz": {"fs_hz": 5.0, "n_fft": 1024},  # Table 3, ideal
+    "paper-1hz": {"fs_hz": 1.0, "n_fft": 256, "n_avg": 1},  # Table 3, experiment
+    "paper-5hz": {"fs_hz": 5.0, "n_fft": 1024, "n_avg": 1},  # Table 3, ideal
 }
-"""Table 3 of Arai et al. 2011: sampling frequency and FFT points."""
+"""Table 3 of Arai et al. 2011: sampling frequency and FFT points, one segment (the paper's
+single FFT)."""
 
 WaterSpeedMode = Literal["auto", "log", "constant-speed", "drifting"]
 
@@ -33,7 +34,10 @@ class GpsVelocityParams:
         Data window of each segment (the paper names none; Hann by default: the rectangular
         window leaks the strong swell across the band).
     n_avg : int
-        Segments (50 % overlap) averaged per estimate; 1 is the paper.
+        Segments (50 % overlap) averaged per estimate. 1 is the paper (the presets); the default
+        3 (512 s at 1 Hz) gives each bin 6 degrees of freedom instead of 2: on the S-175 at 10
+        kn in a short-crested sea (``benchmarks/bench_sea_state.py``) the period within 10 % in
+        92 % of windows instead of 81 %, the direction's p90 error 16 deg instead of 33.
     t_lon_s, t_lat_s : float
         T_lon, T_lat of eq. 7, s: 2 pi times the time constants of the surge and sway response
         (a config sets them as ``vessel.t_lon``, ``vessel.t_lat``: this table's keys hold the same
@@ -126,7 +130,7 @@ class GpsVelocityParams:
     fs_hz: float = 1.0
     n_fft: int = 256
     window: Literal["hann", "boxcar", "hamming", "blackman"] = "hann"
-    n_avg: int = 1
+    n_avg: int = 3
     t_lon_s: float = 2.0 * math.pi
     t_lat_s: float = 2.0 * math.pi
     lag_frequency: Literal["encounter", "wave"] = "encounter"

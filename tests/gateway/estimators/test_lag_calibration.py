@@ -292,7 +292,7 @@ def test_the_estimate_carries_its_measured_spectra_and_lags() -> None:
     np.testing.assert_array_equal(e.surge_spectrum_m2_s2 + e.sway_spectrum_m2_s2,
                                   e.velocity_spectrum_m2_s2)
     assert e.cross_spectrum_m2_s2 is not None and np.iscomplexobj(e.cross_spectrum_m2_s2)
-    assert e.spectra_dof == 2.0
+    assert e.spectra_dof == 2.0 * GpsVelocityParams().n_avg  # 2 per segment
     assert (e.t_lon_s, e.t_lat_s) == (GP.t_lon_s, GP.t_lat_s)
     # sway is half the surge here: the ratio of the measured spectra at the peak says so
     k = int(np.argmax(e.surge_spectrum_m2_s2))
