@@ -8,6 +8,7 @@
 >>> rec.problems()                                # [] or what was skipped in damaged files
 >>> w = rec.waves()       # the three /waves/ topics side by side, each as columns
 >>> s = rec.sea_state()   # the fused sea state with its weights as columns (w_hs_motion_rao, ...)
+>>> t = open_fleet_table("reprocessed/")   # doctest: +SKIP  (gateway reprocess: a pyarrow Table)
 
 A decoded topic that is not in the files (a recording made with ``record`` of raw topics only, or
 an imported log) is decoded from ``/raw/<sensor>`` on the fly with the very pipelines replay uses,
@@ -159,3 +160,50 @@ def open_recording(*paths: str | Path) -> Recording:
     for p in paths:
         flat.extend(sorted(Path(p).glob("*.mcap")) if Path(p).is_dir() else [p])
     return Recording(flat)
+
+
+def open_fleet_table(outdir: str | Path, *, vessel: str | None = None,
+                     source: str | None = None) -> Any:
+    """The fleet table of a ``gateway reprocess`` output directory: a row per estimate.
+
+    Parameters
+    ----------
+    outdir : path
+        The ``-o OUTDIR`` of ``gateway reprocess``.
+    vessel : str, optional
+        Only this vessel's rows.
+    source : str, optional
+        Only ``motion_rao``, ``gps_velocity`` or ``sea_state``.
+
+    Returns
+    -------
+    pyarrow.Table
+        Columns ``vessel``, ``span_id``, ``t_utc_ns``, ``source``, ``hs_m``, ``tp_s``,
+        ``wp_rad_s``, ``rel_dir_deg``, ``dir_from_deg``, ``steady``, ``sigma_hs_m``,
+        ``sigma_tp_s``, ``sigma_wp_rad_s``, ``sigma_dir_deg`` (null where a source has none),
+        sorted by vessel and time (``.to_pydict()``, ``.column(...).to_numpy()``; no pandas).
+
+    Raises
+    ------
+    ImportError
+        pyarrow is not installed (the extra ``fleet``).
+    """
+    return _fleet_table().read_estimates(outdir, vessel=vessel, source=source)
+
+
+def open_fleet_spans(outdir: str | Path) -> Any:
+    """The spans of a ``gateway reprocess`` output directory (a pyarrow Table): per span its
+    ``span_id``, ``vessel``, ``status`` (``done``, ``failed``), ``files``, ``start_ns``,
+    ``end_ns``, ``frames``, ``records``, ``estimates``, ``gaps``, ``errors``, ``output``,
+    ``wall_s``. ImportError without pyarrow."""
+    return _fleet_table().read_spans(outdir)
+
+
+def _fleet_table() -> Any:
+    try:
+        from gateway.fleet import table
+    except ImportError as e:
+        from gateway.fleet import MISSING_EXTRA
+
+        raise ImportError(MISSING_EXTRA) from e
+    return table

@@ -133,6 +133,62 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_reprocess(args: argparse.Namespace) -> int:
+    """``gateway reprocess``: the arguments checked before anything is opened (exit 2), Ray and
+    pyarrow present (else one line naming the extra, exit 2), then plan and run
+    (:mod:`gateway.fleet`); exit 1 when a span failed (each reported, the rest done)."""
+    from pathlib import Path
+
+    from gateway.fleet import MISSING_EXTRA
+
+    if args.workers is not None and args.workers < 1:
+        raise ConfigError("<command line>", "--workers", f"must be 1 or more (got {args.workers})")
+    if args.span_gap is not None and not (math.isfinite(args.span_gap) and args.span_gap > 0):
+        raise ConfigError("<command line>", "--span-gap", "must be a finite number of seconds "
+                          f"greater than 0 (got {args.span_gap})")
+    if not 0 <= args.retries <= 100:
+        raise ConfigError("<command line>", "--retries", f"must be 0..100 (got {args.retries})")
+    if args.vessel is not None and not args.vessel.strip():
+        raise ConfigError("<command line>", "--vessel", "must not be empty")
+    if args.ray is not None and not args.ray.strip():
+        raise ConfigError("<command line>", "--ray", "must be a cluster address (host:port, "
+                          "ray://host:port or auto)")
+    outdir = Path(args.output)
+    if outdir.exists() and not outdir.is_dir():
+        raise UsageError(f"-o {args.output}: not a directory")
+    for f in args.recordings:
+        if not Path(f).exists():
+            raise UsageError(f"{f}: no such file or directory")
+        if outdir.exists() and os.path.samefile(f, outdir):
+            raise UsageError(f"-o {args.output}: is one of the recordings' directories")
+    try:
+        import pyarrow  # noqa: F401
+        import ray  # noqa: F401
+    except ImportError:
+        print(MISSING_EXTRA, file=sys.stderr)
+        return 2
+    from gateway.config import load_config
+    from gateway.fleet.plan import find_recordings, plan_spans, probe_file, vessel_gaps_s
+    from gateway.fleet.tasks import reprocess
+
+    cfg = load_config(args.config) if args.config else None
+    out_resolved = outdir.resolve()
+    paths = [p for p in find_recordings(args.recordings) if not p.is_relative_to(out_resolved)]
+    infos = [probe_file(p, args.vessel) for p in paths]
+    # A span's identity includes the version and the -c config's path and bytes: a rerun with
+    # another config (or gateway) into the same OUTDIR runs again instead of skipping.
+    key = __version__
+    if args.config:
+        import hashlib
+
+        conf = Path(args.config).resolve()
+        key += f"\0{conf}\0{hashlib.sha256(conf.read_bytes()).hexdigest()}"
+    spans = plan_spans(infos, vessel_gaps_s(infos, cfg, args.span_gap), config_key=key)
+    res = reprocess(spans, outdir, config_path=args.config, workers=args.workers,
+                    address=args.ray, retries=args.retries)
+    return 1 if res.failed else 0
+
+
 def _foxglove_view(spec: str) -> Any:
     """``--foxglove [BIND:]PORT``: a started Foxglove live view on a thread of its own (exit 2
     for a bad value or a port that cannot be had, before anything is read)."""
@@ -239,6 +295,30 @@ def build_parser() -> argparse.ArgumentParser:
                          "foxglove output: ws://127.0.0.1:PORT by default); with --speed X "
                          "the recording is watched at that pace")
     rp.set_defaults(func=_cmd_replay)
+
+    rq = sub.add_parser("reprocess", help="ashore: many ships' recordings replayed on Ray, one "
+                                          "task per continuous span; derived MCAPs, a manifest "
+                                          "and a Parquet fleet table in OUTDIR (extra: fleet)")
+    rq.add_argument("recordings", nargs="+", metavar="RECORDINGS",
+                    help="MCAP files, or directories searched for *.mcap (several ships mixed)")
+    rq.add_argument("-o", "--output", required=True, metavar="OUTDIR",
+                    help="the output directory (made if missing); a rerun skips the spans its "
+                         "manifest records as done")
+    rq.add_argument("-c", "--config", default=None,
+                    help="one config for every recording instead of each one's stored config")
+    rq.add_argument("--workers", type=int, default=None, metavar="N",
+                    help="local Ray instance with N CPUs (default: this machine's); with --ray, "
+                         "at most N tasks at once")
+    rq.add_argument("--ray", default=None, metavar="ADDRESS",
+                    help="a Ray cluster to run on instead (shared file system for the paths)")
+    rq.add_argument("--vessel", default=None, metavar="NAME",
+                    help="every recording is this vessel's (default: the stored vessel.name)")
+    rq.add_argument("--span-gap", type=float, default=None, metavar="S",
+                    help="a gap longer than S seconds ends a span (default: the estimators' "
+                         "memory from the config, 6 h with the defaults)")
+    rq.add_argument("--retries", type=int, default=2, metavar="N",
+                    help="retries of a failed task before it is reported (default 2)")
+    rq.set_defaults(func=_cmd_reprocess)
 
     im = sub.add_parser("import", help="timestamped logs of other tools (OpenRVDAS lines, "
                                        "candump -l, canboat PLAIN/FAST) into a replayable MCAP")
