@@ -22,7 +22,8 @@ WaterSpeedMode = Literal["auto", "log", "constant-speed", "drifting"]
 
 @dataclass(frozen=True)
 class GpsVelocityParams:
-    """Settings of :class:`GpsVelocityEstimator` (defaults: Table 3's "experiment" column).
+    """Settings of :class:`GpsVelocityEstimator` (defaults: Table 3's "experiment" column,
+    averaged over three segments; ``preset("paper-1hz")`` is the paper's single FFT).
 
     Parameters
     ----------
