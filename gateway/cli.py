@@ -225,9 +225,23 @@ def _cmd_import(args: argparse.Namespace) -> int:
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
+    if args.fleet is not None:
+        from gateway.report_fleet import main_report_fleet
+
+        if args.files:
+            raise UsageError(f"--fleet: draws a fleet table, not recordings ({args.files[0]})")
+        return main_report_fleet(args.fleet, args.vessel, args.output or "season.png",
+                                 date_from=args.date_from, date_to=args.date_to,
+                                 all_estimates=args.all_estimates)
+    for flag, given in (("--vessel", args.vessel), ("--from", args.date_from),
+                        ("--to", args.date_to), ("--all", args.all_estimates or None)):
+        if given is not None:
+            raise UsageError(f"{flag}: only with --fleet OUTDIR")
+    if not args.files:
+        raise UsageError("FILE.mcap: give one or more recordings, or --fleet OUTDIR")
     from gateway.report import main_report
 
-    return main_report(args.files, args.output)
+    return main_report(args.files, args.output or "report.png")
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
@@ -328,12 +342,26 @@ def build_parser() -> argparse.ArgumentParser:
     im.set_defaults(func=_cmd_import)
 
     rr = sub.add_parser("report", help="the paper's Fig. 3 for a recording: Hs, Tp, direction "
-                                       "against the truth, spectra (needs matplotlib)")
-    rr.add_argument("files", nargs="+", metavar="FILE.mcap")
-    rr.add_argument("-o", "--output", default="report.png", metavar="REPORT.png",
-                    help="the image to write (default report.png); its suffix picks the format "
-                         "(.png, .pdf, .svg, ... as matplotlib writes them); a file, not a "
-                         "directory")
+                                       "against the truth, spectra (needs matplotlib); with "
+                                       "--fleet, one ship's season from a reprocess table")
+    rr.add_argument("files", nargs="*", metavar="FILE.mcap")
+    rr.add_argument("-o", "--output", default=None, metavar="REPORT.png",
+                    help="the image to write (default report.png, with --fleet season.png); its "
+                         "suffix picks the format (.png, .pdf, .svg, ... as matplotlib writes "
+                         "them); a file, not a directory")
+    rr.add_argument("--fleet", default=None, metavar="OUTDIR",
+                    help="instead of recordings: the fleet table of a gateway reprocess OUTDIR "
+                         "(needs pyarrow too); with --vessel")
+    rr.add_argument("--vessel", default=None, metavar="NAME",
+                    help="with --fleet: the ship whose season to draw")
+    rr.add_argument("--from", dest="date_from", default=None, metavar="DATE",
+                    help="with --fleet: from this UTC date or date and time (default: the "
+                         "first estimate)")
+    rr.add_argument("--to", dest="date_to", default=None, metavar="DATE",
+                    help="with --fleet: up to this UTC date (inclusive) or date and time "
+                         "(default: the last estimate)")
+    rr.add_argument("--all", dest="all_estimates", action="store_true",
+                    help="with --fleet: the estimates that are not steady too")
     rr.set_defaults(func=_cmd_report)
 
     d = sub.add_parser("demo", help="simulated devices on virtual serial ports, the daemon on "

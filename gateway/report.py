@@ -20,7 +20,7 @@ large for a float) is counted as well, and ``gateway report`` says how many it l
 
 The output is checked before anything is read (:func:`check_report_output`): its suffix must be a
 format matplotlib's canvas writes (``get_supported_filetypes()``), and it must be a file that is
-not one of the inputs.
+not one of the inputs. One ship's season from a fleet table: :mod:`gateway.report_fleet`.
 """
 
 from __future__ import annotations
