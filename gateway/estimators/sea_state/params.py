@@ -59,6 +59,11 @@ class SeaStateParams:
         superposition and, under way, the mapping to the wave frequency. Added in quadrature
         to its Welch sigma (which alone covered 61 % of the S-175's errors at 10 kn within one
         sigma, not 68 %).
+    gps_sigma_rel : float
+        Relative standard deviation of the GPS-velocity Hs beyond eqs. 10-13, its sampling and
+        the lags: eq. 9 reads each encounter bin as one long-crested wave, which a spread sea
+        or two systems met at one encounter frequency (a following wind sea and a beam swell)
+        are not. Added in quadrature.
     previous_max_age_s : float
         When two sources disagree (``disagree_sigmas``) and neither is ambiguous, the one
         nearer the previous sea state is kept, if that is not older than this (a sea is taken
@@ -84,6 +89,7 @@ class SeaStateParams:
     disagree_sigmas: float = 3.0
     lag_sigma_rel: float = 0.3
     motion_sigma_rel: float = 0.1
+    gps_sigma_rel: float = 0.1
     previous_max_age_s: float = 600.0
     gamma: float = 3.3
     omega_min_rad_s: float = 0.2
@@ -97,7 +103,7 @@ class SeaStateParams:
             v = getattr(self, name)
             if not (isinstance(v, int | float) and not math.isnan(v) and v > 0):
                 raise ValueError(f"{name} must be a number > 0")
-        for name in ("lag_sigma_rel", "motion_sigma_rel", "previous_max_age_s"):
+        for name in ("lag_sigma_rel", "motion_sigma_rel", "gps_sigma_rel", "previous_max_age_s"):
             if not (0.0 <= getattr(self, name) < math.inf):
                 raise ValueError(f"{name} must be a number >= 0")
         if not 0.0 <= self.motion_overlap < 1.0:

@@ -292,7 +292,8 @@ def gps_figures(g: GpsWaveEstimate, reading: GpsReading | None,
     ``x = T w / 2 pi`` (w where the estimate evaluated the lag), ``dA / A = x^2 / (1 + x^2)
     dT / T``, one error for every component (T_lon along, T_lat across the direction of each:
     ``k^2 = cos^2 beta k_lon^2 + sin^2 beta k_lat^2``), so ``sigma_m0`` adds
-    ``lag_sigma_rel sum A^2 k`` in quadrature. The peak frequency's sigma is eq. 12,
+    ``lag_sigma_rel sum A^2 k`` in quadrature, and ``sigma_Hs`` adds ``gps_sigma_rel Hs`` (eq. 9's
+    one wave per bin). The peak frequency's sigma is eq. 12,
     ``sigma_w = 2 pi delta f`` (the encounter bin), carried to the wave frequency through
     ``|d w_e / d w| = |1 - 2 w U cos beta / g|`` (eq. 6; at least 0.1, as the estimator). The
     direction is the principal axis of the wave-velocity covariance; the sampling variance of
@@ -320,7 +321,7 @@ def gps_figures(g: GpsWaveEstimate, reading: GpsReading | None,
     var_m0 += lag * lag
     hs = reading.hs_m if reading is not None else float(g.hs_m)
     m0 = (hs / 4.0) ** 2
-    sigma_hs = hs * math.sqrt(max(var_m0, 0.0)) / (2.0 * m0) \
+    sigma_hs = math.hypot(hs * math.sqrt(max(var_m0, 0.0)) / (2.0 * m0), p.gps_sigma_rel * hs) \
         if g.components and m0 > 0 else math.nan
     wp = sigma_wp = dir_to = sigma_dir = math.nan
     dir_amb = False

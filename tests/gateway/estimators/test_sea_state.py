@@ -97,10 +97,15 @@ def test_the_motion_rao_sigma_is_the_welch_chi_square_variance_of_m0() -> None:
 
 def test_the_gps_sigma_combines_eqs_10_13_and_the_sampling_sigma() -> None:
     g = _gps((_component(amplitude_m=1.0, sigma_meas_m=0.03, sigma_samp_m=0.04),))
-    f = gps_figures(g, resolve_gps(g, None, SeaStateParams()), SeaStateParams())
+    p0 = SeaStateParams(gps_sigma_rel=0.0)
+    f = gps_figures(g, resolve_gps(g, None, p0), p0)
     # one component: sigma_Hs = Hs sigma_A / A, sigma_A = hypot(0.03, 0.04) = 0.05
     assert f.hs_m == pytest.approx(4 * math.sqrt(0.5))
     assert f.sigma_hs_m == pytest.approx(f.hs_m * 0.05)
+    # the model's part in quadrature (the default: 10 % of Hs)
+    d = gps_figures(g, resolve_gps(g, None, SeaStateParams()), SeaStateParams())
+    assert d.sigma_hs_m == pytest.approx(f.hs_m * math.hypot(0.05, 0.1))
+    f = gps_figures(g, resolve_gps(g, None, SeaStateParams()), SeaStateParams())
     # eq. 12 at zero speed: the encounter bin 0.005 Hz in rad/s
     assert f.sigma_wp_rad_s == pytest.approx(2 * math.pi * 0.005)
 
