@@ -17,6 +17,8 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from drivers.base import fast_init
+
 
 @dataclass(frozen=True, slots=True)
 class ClockStep:
@@ -175,6 +177,10 @@ class GpsOffset:
     relocks: int
 
 
+# Built for every GPS time message: the faster __init__.
+fast_init(GpsOffset)
+
+
 class GpsTimeOffset:
     """Tracks the offset between the host's UTC and GPS time (gpsd's TOFF), robustly.
 
@@ -238,6 +244,10 @@ class GpsTimeOffset:
         self.rejected = 0
         self.relocks = 0
         self.state = GpsOffset(None, None, "no_data", "none", 0, 0, 0, 0)
+        # the median and jitter of _accepted, with the _accepted they are of (a copy): most
+        # messages (a cycle's later sentences) leave it as it was, and need no new sorts
+        self._med_of: list[int] | None = None
+        self._med = self._jit = 0
 
     @property
     def offset_ns(self) -> int | None:
@@ -270,9 +280,7 @@ class GpsTimeOffset:
             status = "relocked" if self._relocked else "locked"
         off = jit = None
         if n >= self.min_samples:
-            med = _median(acc)
-            off = med
-            jit = round(1.4826 * _median([abs(a - med) for a in acc]))
+            off, jit = self._median_jitter()
         self.state = GpsOffset(off, jit, status, verdict, raw, n, self.rejected, self.relocks)
         return self.state
 
@@ -288,7 +296,7 @@ class GpsTimeOffset:
         backwards = last is not None and t_gps_ns < last
         acc = self._accepted
         jumped = len(acc) >= self.min_samples and \
-            abs(raw - _median(acc)) > self.jump_threshold_ns
+            abs(raw - self._median_jitter()[0]) > self.jump_threshold_ns
         if backwards or jumped:
             cands = self._candidates
             if cands and abs(raw - _median(cands)) > self.jump_threshold_ns:
@@ -308,6 +316,17 @@ class GpsTimeOffset:
             del acc[0]
         self._last_gps_ns = t_gps_ns
         return "accepted"
+
+    def _median_jitter(self) -> tuple[int, int]:
+        """The median of the accepted offsets and their jitter (1.4826 x the median absolute
+        deviation), computed again only when they changed."""
+        acc = self._accepted
+        if self._med_of != acc:
+            med = _median(acc)
+            self._med = med
+            self._jit = round(1.4826 * _median([abs(a - med) for a in acc]))
+            self._med_of = acc.copy()
+        return self._med, self._jit
 
 
 def _median(xs: list[int]) -> int:

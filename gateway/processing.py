@@ -200,21 +200,28 @@ class SyncProcessor(Processor):
         # interpolated from gyro samples later in the same batch).
         hs = self.cfg.sync.heading
         ws = self.cfg.sync.water_speed
-        update = self.sync.update
+        update = self.sync.update_one
         recs: list[Record] = []
         for s in samples:
             p = s.payload
+            heading = False
             if s.sensor == hs and isinstance(p, Heading) and p.heading_deg is not None and \
                     not p.magnetic:
                 self.headings.add(s.t_valid_ns, p.heading_deg)
+                heading = True
             elif ws is not None and s.sensor == ws and isinstance(p, WaterSpeed):
                 self._logs.append(s)
                 stw = p.stw_m_s
                 ok = stw is not None and p.valid and math.isfinite(stw)
                 self._log_track.add(s.t_valid_ns, float(stw) if stw is not None and ok
                                     else math.nan)
-            outs = update((s,))
-            if outs or self._logs or self._pending:
+            outs = update(s)
+            # Without outputs or log samples, _derive would only retry _release, which stopped
+            # at a motion sample still waiting for a stream: only a new heading can let it go
+            # (the log's readings come with _logs, the velocity's with outputs; the pending
+            # samples and their newest change only in _derive). Skipping the others (most
+            # samples) changes nothing.
+            if outs or self._logs or (heading and self._pending):
                 recs += self._derive(outs)
         return recs
 
@@ -230,7 +237,7 @@ class SyncProcessor(Processor):
     def _derive(self, outs: list[SyncOutput]) -> list[Record]:
         if not outs and not self._logs and not self._pending:
             return []  # nothing to record or to feed the estimators (most frames)
-        recs = [_record(o) for o in outs]
+        recs = [_record(o) for o in outs] if outs else []
         for o in outs:
             if self._stream_ns is None or o.t_valid_ns > self._stream_ns:
                 self._stream_ns = o.t_valid_ns
@@ -260,24 +267,25 @@ class SyncProcessor(Processor):
         if self.gps_velocity is None:
             self._logs = []  # only the GPS-velocity estimator is fed the log's samples
         else:
-            vel = [o for o in outs if isinstance(o, BodyVelocity)]
-            feed: list[object] = [*self._logs, *vel]
-            feed.sort(key=lambda x: getattr(x, "t_valid_ns", 0))
-            self._logs = []
-            due = crossed = False
-            for x in feed:
-                t_x = int(getattr(x, "t_valid_ns", 0))
-                drives = isinstance(x, BodyVelocity)
-                due |= self._gps_feed.add(t_x, x, drives=drives)
-                if drives:
-                    crossed |= self._seen(1, t_x)
-            if due:
-                if self.defer_heavy:
-                    self._gps_due = True
-                else:
-                    recs += self._feed_gps()
-            if due or crossed:
-                recs += self._sea_event(1, due)
+            vel = [o for o in outs if isinstance(o, BodyVelocity)] if outs else []
+            if vel or self._logs:  # (with neither, nothing to feed: no event either)
+                feed: list[object] = [*self._logs, *vel]
+                feed.sort(key=lambda x: getattr(x, "t_valid_ns", 0))
+                self._logs = []
+                due = crossed = False
+                for x in feed:
+                    t_x = int(getattr(x, "t_valid_ns", 0))
+                    drives = isinstance(x, BodyVelocity)
+                    due |= self._gps_feed.add(t_x, x, drives=drives)
+                    if drives:
+                        crossed |= self._seen(1, t_x)
+                if due:
+                    if self.defer_heavy:
+                        self._gps_due = True
+                    else:
+                        recs += self._feed_gps()
+                if due or crossed:
+                    recs += self._sea_event(1, due)
         return recs
 
     def _release(self, force: bool = False) -> tuple[bool, bool]:

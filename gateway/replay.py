@@ -37,6 +37,7 @@ jump itself.
 
 from __future__ import annotations
 
+import gc
 import sys
 import time
 from collections.abc import Callable, Container, Mapping, Sequence
@@ -162,6 +163,7 @@ class Replayer:
         self.records.subscribe("out", to_sink)
         self.samples.subscribe("processors", to_processors)
         self._last: dict[str, int] = {}
+        self._routes: dict[str, SensorPipeline | bool] = {}  # topic -> what feed does with it
         self._damaged: list[tuple[FileStatus, list[str]]] = []
 
     def finish(self) -> None:
@@ -187,15 +189,16 @@ class Replayer:
         """One recorded message; ``/raw/<sensor>`` of configured sensors go through the drivers,
         a topic the gateway neither consumes nor derives (:func:`passes_through`) is copied, the
         rest (the live run's derived topics) is left out."""
-        if not m.topic.startswith("/raw/"):
-            if passes_through(m.topic, self.pipelines):
+        route = self._routes.get(m.topic)
+        if route is None:
+            route = self._routes[m.topic] = self._route(m.topic)
+        if isinstance(route, bool):
+            if route:
                 self._sink([Record(m.topic, m.schema, m.log_time_ns, m.publish_time_ns,
                                    m.message)])
             return
-        name = m.topic[5:]
-        p = self.pipelines.get(name)
-        if p is None:
-            return
+        p = route
+        name = p.name
         st = self.stats
         t = m.log_time_ns
         # Everything downstream holds times in int64 ns and subtracts the latency from them.
@@ -232,6 +235,14 @@ class Replayer:
             p.on_can(can_id, data, t)
             return
         p.on_data(data, t)
+
+    def _route(self, topic: str) -> SensorPipeline | bool:
+        """What :meth:`feed` does with a topic's messages, decided once per topic: the
+        pipeline of a configured sensor's raw topic, True to copy it (:func:`passes_through`),
+        False to leave it out."""
+        if not topic.startswith("/raw/"):
+            return passes_through(topic, self.pipelines)
+        return self.pipelines.get(topic[5:]) or False
 
     def damaged_file(self, fs: FileStatus) -> None:
         """A file read as far as it goes with parts left out (the reader's report, once it is
@@ -311,6 +322,8 @@ def _replay_topics(cfg: GatewayConfig) -> Callable[[str], bool]:
 #: Times at or past this (2^63 ns, the year 2262) do not fit the int64 ns used everywhere.
 _TIME_LIMIT_NS = 1 << 63
 _CAN_ID_LIMIT = 1 << 29
+#: Records handed to the output's writer at a time (see replay's sink)
+_WRITE_BATCH = 64
 
 
 def _can_id(v: object) -> int | None:
@@ -393,9 +406,24 @@ def replay(paths: Sequence[Path], out: Path | None, cfg: GatewayConfig | None = 
         except BaseException:
             stream.close()
             raise
+    # OUT's records, handed to the writer in batches of about _WRITE_BATCH: most batches are
+    # a frame's one or two records, and the writer's cost per call is larger than per record
+    # (a small batch: records held longer reach the garbage collector's older generations).
+    # The writer gets the same records in the same order, so the file is the same; what was
+    # produced before an error is written (see the finally below), as when written at once.
+    pending: list[Record] = []
+
+    def write_pending() -> None:
+        nonlocal pending
+        out, pending = pending, []  # taken first: a record that raises drops those after it
+        if out and writer is not None:
+            writer.write(out)
+
     def sink(batch: Sequence[Record]) -> None:
         if writer is not None:
-            writer.write(batch)
+            pending.extend(batch)
+            if len(pending) >= _WRITE_BATCH:
+                write_pending()
         if on_records is not None:
             on_records(batch)
 
@@ -406,6 +434,13 @@ def replay(paths: Sequence[Path], out: Path | None, cfg: GatewayConfig | None = 
     last_shown = 0.0
     prev_t: int | None = None
     paced_ns = 0  # recorded time so far, each interval capped at the gap threshold
+    # What exists now (the modules, the estimators' tables: tens of thousands of objects) is
+    # left out of the garbage collector's full passes while the records stream through: every
+    # few seconds of a replay such a pass walked them all and found nothing to free. Undone at
+    # the end (they are collectable again); left alone when the caller froze objects itself.
+    freeze = gc.get_freeze_count() == 0
+    if freeze:
+        gc.freeze()
     try:
         for m in stream:
             if speed is not None and m.topic.startswith("/raw/"):
@@ -432,10 +467,15 @@ def replay(paths: Sequence[Path], out: Path | None, cfg: GatewayConfig | None = 
                     _progress(rp.stats, t0)
         rp.finish()
     finally:
+        if freeze:
+            gc.unfreeze()
         stream.close()
         rp.stats.files = list(stream.files)
         if writer is not None:
-            writer.close()
+            try:
+                write_pending()
+            finally:
+                writer.close()
     rp.stats.wall_s = time.perf_counter() - t0
     if show:
         _progress(rp.stats, t0, final=True)

@@ -6,8 +6,9 @@
 from __future__ import annotations
 
 import base64
+import binascii
 import re
-from collections.abc import Callable, Generator, Mapping
+from collections.abc import Callable, Collection, Generator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Final
@@ -15,6 +16,7 @@ from typing import Any, Final
 from mcap.opcode import Opcode
 from mcap.records import Channel, Header, Message, Schema
 
+from drivers.base import fast_init
 from gateway.errors import RecordingError
 from gateway.recording._framing import (
     _CORRUPT,
@@ -38,6 +40,7 @@ __all__ = ["ChannelInfo", "DecodedMessage"]
 _I64_MAX: Final = (1 << 63) - 1
 #: A ``gateway.Raw`` message as the recorder encodes it: its JSON needs no parser.
 _RAW_JSON = re.compile(rb'\{"data":"([A-Za-z0-9+/=]*)"\}')
+_a2b_base64: Final = binascii.a2b_base64
 
 
 @dataclass(frozen=True, slots=True)
@@ -111,11 +114,19 @@ class DecodedMessage:
         if not isinstance(data, str):
             raise RecordingError(f"{self.topic}: message has no base64 'data' field")
         try:
+            # base64.b64decode(data, validate=True) without its two Python calls (one a raw
+            # frame); on an error, that call again, for its message
+            return _a2b_base64(data, strict_mode=True)
+        except ValueError:
+            pass
+        try:
             return base64.b64decode(data, validate=True)
         except ValueError as e:
             raise RecordingError(f"{self.topic}: 'data' is not base64: {e}") from e
 
 
+# Built for every message read (a replay reads hundreds of thousands): the faster __init__.
+fast_init(DecodedMessage)
 
 
 def _parse_schema(s: Schema) -> tuple[str, str, Mapping[str, Any] | None]:
@@ -166,6 +177,7 @@ class _FileReader:
         self.schemas: dict[int, tuple[str, str, Mapping[str, Any] | None]] = {}
         self.channels: dict[int, ChannelInfo] = {}
         self._kinds: dict[int, tuple[ChannelInfo, int]] = {}
+        self._left_out: set[int] = set()  # the channels of _kinds whose kind is _LEAVE_OUT
         self._framer: _Framer | None = None
         self._summary_read = False
 
@@ -200,6 +212,10 @@ class _FileReader:
         else:
             kind = _RAW if name == "gateway.Raw" else _JSON
         self._kinds[c.id] = (ch, kind)
+        if kind == _LEAVE_OUT:
+            self._left_out.add(c.id)
+        else:
+            self._left_out.discard(c.id)
 
     def _message(
         self, channel_id: int, sequence: int, t: int, publish_time: int, data: bytes
@@ -246,12 +262,16 @@ class _FileReader:
         )
 
     @staticmethod
-    def _inner(data: bytes) -> tuple[list[_Inner], str | None]:
+    def _inner(data: bytes, drop: Collection[int] = ()) -> tuple[list[_Inner], str | None, int]:
         """The records of a decompressed chunk; messages as (channel, sequence, log time,
-        publish time, data). Stops at a record that does not fit or parse, and says why."""
+        publish time, data). Stops at a record that does not fit or parse, and says why.
+
+        The messages of the channels in ``drop`` (left out: known before the chunk, and not
+        redefined in it before the message) are only counted, the third item."""
         out: list[_Inner] = []
         n = len(data)
         pos = 0
+        dropped = 0
         head = _HEAD.unpack_from
         mhead = _MESSAGE_HEAD.unpack_from
         try:
@@ -260,23 +280,31 @@ class _FileReader:
                 start = pos + 9
                 end = start + length
                 if end > n:
-                    return out, f"record at chunk byte {pos} needs {length} bytes, chunk ends"
+                    return (out, f"record at chunk byte {pos} needs {length} bytes, chunk ends",
+                            dropped)
                 if op == _OP_MESSAGE:
                     if length < 22:
-                        return out, f"message at chunk byte {pos} too short ({length} bytes)"
+                        return (out, f"message at chunk byte {pos} too short ({length} bytes)",
+                                dropped)
                     cid, seq, t, pub = mhead(data, start)
-                    out.append((cid, seq, t, pub, data[start + 22 : end]))
+                    if cid in drop:
+                        dropped += 1
+                    else:
+                        out.append((cid, seq, t, pub, data[start + 22 : end]))
                 elif op == _OP_CHANNEL:
-                    out.append(Channel.read(_stream(data[start:end])))
+                    c = Channel.read(_stream(data[start:end]))
+                    if c.id in drop:
+                        drop = set(drop) - {c.id}  # redefined: its kind is decided again
+                    out.append(c)
                 elif op == _OP_SCHEMA:
                     out.append(Schema.read(_stream(data[start:end])))
                 elif op not in _VALID_OPCODES and op < 0x80:
                     # e.g. zeros: 9 bytes a record, millions of them in a chunk
-                    return out, f"invalid opcode 0x{op:02x} at chunk byte {pos}"
+                    return out, f"invalid opcode 0x{op:02x} at chunk byte {pos}", dropped
                 pos = end
         except _CORRUPT as e:
-            return out, f"record at chunk byte {pos}: {e or type(e).__name__}"
-        return out, None
+            return out, f"record at chunk byte {pos}: {e or type(e).__name__}", dropped
+        return out, None, dropped
 
     def __iter__(self) -> Generator[DecodedMessage, None, None]:
         yield from self._read()
@@ -296,10 +324,13 @@ class _FileReader:
                 op = rec.opcode
                 inner: list[_Inner]
                 why: str | None = None
+                n_read = 0
                 try:
                     if rec.chunk is not None:
                         # CRC checked: a chunk torn by a crash or bit rot is not half-decoded.
-                        inner, why = self._inner(_chunk_data(rec.chunk, body))
+                        # The messages of topics left out (most, in a replay) are only counted.
+                        inner, why, n_read = self._inner(_chunk_data(rec.chunk, body),
+                                                         self._left_out)
                     elif op == Opcode.MESSAGE:
                         m = Message.read(_stream(body), len(body))
                         inner = [(m.channel_id, m.sequence, m.log_time, m.publish_time, m.data)]
@@ -317,10 +348,15 @@ class _FileReader:
                     framer.skip_part(rec.offset, rec.end, f"{what}: {e or type(e).__name__}",
                                      chunk=rec.chunk is not None)
                     continue
-                n_read = 0
+                kinds = self._kinds
                 for r in inner:
                     if type(r) is tuple:
                         n_read += 1
+                        # a topic left out needs no call (one defined in this chunk, say):
+                        # _message would return None at once
+                        known = kinds.get(r[0])
+                        if known is not None and known[1] == _LEAVE_OUT:
+                            continue
                         out = self._message(*r)
                         if out is not None:
                             yield out

@@ -23,7 +23,9 @@ from __future__ import annotations
 
 import heapq
 import os
+from collections import deque
 from collections.abc import Callable, Generator, Iterable, Iterator
+from functools import partial
 from pathlib import Path
 from typing import Final
 
@@ -75,31 +77,49 @@ def _reorder(
     (a burst at one time stamp, a hostile file) the oldest is let out early. Both are counted in
     ``status`` (``out_of_order``, ``reorder_forced``).
     """
-    heap: list[tuple[int, int, DecodedMessage]] = []
+    # While the messages come in time order (the common case) the held ones are in (time,
+    # order) order as they came: a deque gives them out as the heap would, for less than
+    # a heap's push and pop. The first message earlier than one held turns it into the heap
+    # (a sorted list is one), which it stays.
+    held: deque[tuple[int, int, DecodedMessage]] | list[tuple[int, int, DecodedMessage]]
+    fifo: deque[tuple[int, int, DecodedMessage]] = deque()
+    held = fifo
+    heap: list[tuple[int, int, DecodedMessage]] | None = None
     newest: int | None = None
     last_out = -1
-    pop = heapq.heappop
+    pop = fifo.popleft
+    push = fifo.append
 
-    def release(limit: int) -> Generator[tuple[int, int, DecodedMessage], None, None]:
-        """The held messages up to ``limit``, then the oldest while more than ``max_held``."""
-        nonlocal last_out
-        while heap and (heap[0][0] <= limit or len(heap) > max_held):
-            if heap[0][0] > limit:
+    # The release (the held messages up to a limit, then the oldest while more than
+    # ``max_held``) is written out in the loop and again for what is left at the end, not as a
+    # generator of its own: one generator per message was a tenth of a replay's reading.
+    for order, m in enumerate(messages):
+        t = m.log_time_ns
+        if heap is None and fifo and t < fifo[-1][0]:
+            held = heap = list(fifo)
+            fifo.clear()
+            pop = partial(heapq.heappop, heap)
+            push = partial(heapq.heappush, heap)
+        push((t, order, m))
+        if newest is None or t > newest:
+            newest = t
+        limit = newest - window_ns
+        while held and (held[0][0] <= limit or len(held) > max_held):
+            if held[0][0] > limit:
                 status.reorder_forced += 1
-            item = pop(heap)
+            item = pop()
             if item[0] < last_out:
                 status.out_of_order += 1
             else:
                 last_out = item[0]
             yield item
-
-    for order, m in enumerate(messages):
-        t = m.log_time_ns
-        heapq.heappush(heap, (t, order, m))
-        if newest is None or t > newest:
-            newest = t
-        yield from release(newest - window_ns)
-    yield from release(1 << 64)  # past every u64 time: all that is left
+    while held:  # all that is left (a limit past every u64 time)
+        item = pop()
+        if item[0] < last_out:
+            status.out_of_order += 1
+        else:
+            last_out = item[0]
+        yield item
 
 
 def _first_time(path: Path) -> int | None:

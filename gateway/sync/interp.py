@@ -296,10 +296,11 @@ class HeadingHistory(History):
 
     def append_heading(self, t: float, heading_deg: float) -> bool:
         """Add a heading in degrees (any range); it is unwrapped against the previous sample."""
-        if len(self) == 0 or math.isnan(self._last_wrapped):
+        # (last_t is -inf exactly when empty: no __len__ and last() calls, one per heading)
+        if self.last_t == -math.inf or math.isnan(self._last_wrapped):
             unwrapped = mod360(heading_deg)
         else:
-            unwrapped = self.last() + wrap180_fmod_scalar(heading_deg - self._last_wrapped)
+            unwrapped = self._x[0][-1] + wrap180_fmod_scalar(heading_deg - self._last_wrapped)
         ok = self.append(t, (unwrapped,))
         if ok:
             self._last_wrapped = heading_deg

@@ -50,6 +50,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import ClassVar, TypeAlias
 
+from drivers.base import fast_init
 from gateway.clock import GpsOffset, GpsTimeOffset, measurement_ns
 from gateway.samples import DeviceTime, Heading, Motion, Sample, Velocity
 from gateway.sync.batch import BatchVelocity, body_velocity_batch, estimate_delay_batch
@@ -188,6 +189,10 @@ class TimeOffset:
 
 SyncOutput: TypeAlias = BodyVelocity | GpsCompassDelay | MotionRef | TimeOffset
 
+# Built for every motion sample and velocity epoch: the faster __init__.
+for _cls in (BodyVelocity, GpsCompassDelay, MotionRef, TimeOffset):
+    fast_init(_cls)
+
 
 # ---------------------------------------------------------------------------------------------
 # Streaming
@@ -277,7 +282,8 @@ class Synchroniser:
         return self._estimator
 
     def _live(self, h: History) -> bool:
-        return len(h) > 0 and self._latest_s - h.last_t <= self.params.stale_s
+        # not len(h) > 0 (a Python __len__): a History's last_t is -inf exactly when it is empty
+        return h.last_t > -math.inf and self._latest_s - h.last_t <= self.params.stale_s
 
     # -- the entry point ----------------------------------------------------------------------
 
@@ -288,6 +294,15 @@ class Synchroniser:
             self._ingest(s, out)
             if self._pending:
                 self._drain(out, force=False)
+        return out
+
+    def update_one(self, s: Sample) -> list[SyncOutput]:
+        """:meth:`update` of one sample (``update((s,))``, without the tuple and the loop: the
+        processing takes the samples one at a time)."""
+        out: list[SyncOutput] = []
+        self._ingest(s, out)
+        if self._pending:
+            self._drain(out, force=False)
         return out
 
     def flush(self) -> list[SyncOutput]:

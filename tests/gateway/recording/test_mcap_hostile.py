@@ -435,3 +435,107 @@ def test_an_interrupt_while_encoding_is_not_taken_for_a_bad_value(exc: BaseExcep
         with pytest.raises(type(exc)):
             w.add_records([Record("/t", "gateway.Event", 1, 1, {"v": _Interrupting(exc)})])
         assert w.messages == 0
+
+
+# ------------------------------------------------------------------------------ left-out topics
+
+def test_left_out_topics_counted_unparsed_read_as_with_every_message_parsed(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The messages of a channel left out are only counted while a chunk is parsed (the fast
+    path); a channel redefined in a chunk is decided again from there on; a broken record
+    counts the messages before it, left out or not. Read as without the fast path."""
+    from gateway.recording import _filereader
+    from gateway.recording.writer import _map, _record, _str
+
+    path = tmp_path / "left_out.mcap"
+    with path.open("wb") as f:
+        w = McapWriter(f, chunk_size=1500)
+        w.start(library="test")
+        sid = w.register_schema("gateway.Event", "jsonschema", b"{}")
+        keep = w.register_channel("/keep", "json", sid)
+        drop = w.register_channel("/drop", "json", sid)
+        for i in range(300):
+            if i == 150:  # channel "drop" redefined, in the middle of a chunk, as a kept topic
+                w._buf += _record(0x04, struct.pack("<HH", drop, sid) + _str("/keep2")
+                                  + _str("json") + _map({}))
+            for cid in (keep, drop):
+                w.add_message(cid, T0 + i * 1000 + cid, b'{"n":%d}' % i, T0 + i * 1000)
+        w.finish()
+    raw = without_summary(path.read_bytes())
+    # the same file with a broken record in its third chunk (a length past the chunk's end)
+    with path.open("rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary is not None and len(summary.chunk_indexes) > 6
+    c = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)[2]
+    start, length = c.chunk_start_offset, c.chunk_length
+    inner = bytearray(_inner(raw, start))
+    pos, seen = 0, 0
+    while True:
+        op, n = struct.unpack_from("<BQ", inner, pos)
+        seen += op == 0x05
+        if seen == 5:
+            break
+        pos += 9 + n
+    struct.pack_into("<Q", inner, pos + 1, len(inner))
+    broken = write(tmp_path, raw[:start] + _chunk_record(bytes(inner), c.message_start_time,
+                                                         c.message_end_time) + raw[start + length:])
+
+    def read(p: Path) -> tuple[list[tuple[str, int, object]], FileStatus]:
+        stream = iter_messages(p, {"/keep", "/keep2"})
+        return [(m.topic, m.log_time_ns, m.message["n"]) for m in stream], stream.files[0]
+
+    fast = [read(path), read(broken)]
+    original = _filereader._FileReader._inner
+    monkeypatch.setattr(_filereader._FileReader, "_inner",
+                        staticmethod(lambda data, drop=(): original(data)))
+    slow = [read(path), read(broken)]
+    assert fast == slow
+    (got, _), (got_broken, st) = fast
+    assert [n for t, _, n in got if t == "/keep2"] == list(range(150, 300))
+    assert len(got) == 450 and 0 < len(got) - len(got_broken) < 30
+    [skip] = st.skipped_chunks
+    assert "4 messages before it read" in skip.reason
+
+
+def test_reorder_fifo_while_in_order_then_heap_as_the_heap_alone(tmp_path: Path) -> None:
+    """_reorder keeps in-order messages in a FIFO, and turns it into its heap at the first
+    message out of order: the messages, their order and the counts are the heap's alone."""
+    import heapq
+    import random
+    from types import SimpleNamespace
+
+    from gateway.recording.reader import _reorder
+
+    def heap_only(ts: list[int], window: int, max_held: int, st: FileStatus) -> list[int]:
+        heap: list[tuple[int, int]] = []
+        out: list[int] = []
+        newest, last = None, -1
+        for order, t in enumerate(ts):
+            heapq.heappush(heap, (t, order))
+            newest = t if newest is None else max(newest, t)
+            while heap and (heap[0][0] <= newest - window or len(heap) > max_held):
+                st.reorder_forced += heap[0][0] > newest - window
+                item = heapq.heappop(heap)
+                st.out_of_order += item[0] < last
+                last = max(last, item[0])
+                out.append(item[1])
+        for t, order in sorted(heap):
+            st.out_of_order += t < last
+            last = max(last, t)
+            out.append(order)
+        return out
+
+    rng = random.Random(3)
+    for case in range(60):
+        n = rng.randrange(1, 300)
+        ts = sorted(rng.randrange(0, 1000) for _ in range(n))
+        if case % 3:  # out of order from some point on (or from the start)
+            k = rng.randrange(n)
+            ts[k:] = [t + rng.randrange(-50, 50) for t in ts[k:]]
+        ts = [max(t, 0) for t in ts]
+        window, max_held = rng.choice([0, 10, 100]), rng.choice([1, 5, 1000])
+        msgs = [SimpleNamespace(log_time_ns=t) for t in ts]
+        st, ref = FileStatus(tmp_path), FileStatus(tmp_path)
+        got = [order for _, order, _ in _reorder(msgs, window, st, max_held)]  # type: ignore[arg-type]
+        assert got == heap_only(ts, window, max_held, ref)
+        assert (st.out_of_order, st.reorder_forced) == (ref.out_of_order, ref.reorder_forced)

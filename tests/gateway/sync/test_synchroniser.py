@@ -269,3 +269,14 @@ def test_built_from_its_own_parameters_as_from_the_config(turning: Transit) -> N
     # sensors without lever arms or an expected interval: zero arms, the default merge window
     lone = Synchroniser(SyncParams(), SyncSensors(heading="gyro", velocity="gps"))
     assert lone.gps_lever == (0.0, 0.0, 0.0) and lone.epoch_merge_s == 0.02
+
+
+def test_update_one_is_update_of_one_sample(
+        turning: Transit, online: tuple[Synchroniser, list[SyncOutput], list[float]]) -> None:
+    """update_one (the processing's, one sample at a time) gives what update([s]) gives."""
+    _, outs, _ = online
+    sync = sync_from_config(turning.config())
+    got: list[SyncOutput] = []
+    for s in turning.samples:
+        got += sync.update_one(s)
+    assert got == outs and len(got) > 100
