@@ -148,7 +148,11 @@ def test_idle_clients_have_no_task_and_shutdown_logs_no_error(
             for n in range(50, 301, 50):  # within the listen backlog at a time
                 stack.enter_context(_sockets(50, out.port, rcvbuf=4096))
                 await _until(lambda n=n: len(out.clients) == n, f"{n} clients", timeout_s=30)
-            # the per-batch cost is one write per client: no task per client to wake
+            # the per-batch cost is one write per client: no task per client to wake. The
+            # loop's own accept tasks (asyncio's _accept_connection2) end an iteration or so
+            # after the protocol is connected: waited for, so that a task the output kept per
+            # client would time this out
+            await _until(lambda: not _other_tasks(), "the accept tasks done", timeout_s=30)
             assert not _other_tasks()
             for _ in range(3):
                 out.offer([BIG] * 50)  # more than the kernel takes for some of them
