@@ -302,3 +302,41 @@ def test_a_port_in_use_is_an_oserror_at_start() -> None:
             await a.close()
 
     asyncio.run(main())
+
+
+@LOOPS
+def test_a_viewer_that_reads_nothing_is_cut_off_past_the_hard_limit(loop_kind: str) -> None:
+    """With a queue too long to drop anything, the bytes a viewer does not read pile up in the
+    relay: past HARD_LIMIT_BYTES its connection is aborted and counted
+    (``disconnected_slow``), and a viewer that reads keeps its connection and everything."""
+    from gateway.outputs.foxglove_ws import HARD_LIMIT_BYTES
+
+    big = Record("/nav/body_velocity", "gateway.BodyVelocity", 5, 5, {"pad": "x" * 100_000})
+    n = 2 * HARD_LIMIT_BYTES // 100_000  # twice the limit in data messages
+
+    async def main() -> None:
+        out = FoxgloveOutput(0, queue_size=1_000_000)
+        await out.start()
+        try:
+            out.offer([big])
+            stalled = await Viewer.connect(out.url, max_queue=1, rcvbuf=4096)
+            await stalled.pump(0.3)
+            reader = await Viewer.connect(out.url)
+            await reader.pump(0.3)
+            assert out.stats()["clients"] == 2
+            for _ in range(n):
+                out.offer([big])
+                await reader.pump(0.01)
+            await reader.pump(1.0)
+            st = out.stats()
+            assert st["disconnected_slow"] == 1, st
+            assert st["clients"] == 1 and st["dropped"] == 0, st
+            per = st["per_client"]
+            assert isinstance(per, dict) and len(per) == 1
+            (only,) = per.values()
+            # every message offered after it subscribed (the first one only advertised)
+            assert only["sent"] == len(reader.messages) == n
+        finally:
+            await out.close()
+
+    _run(loop_kind, main)
