@@ -161,21 +161,27 @@ def fuse_sea_state(motion: WaveEstimate | None, gps: GpsWaveEstimate | None,
     fs = [figs[s] for s in names]
     amb = [f.dir_ambiguous or (f.source == "gps_velocity" and "following_sea_ambiguous" in flags)
            or (f.source == "motion_rao" and "motion_rao_ambiguous" in flags) for f in fs]
-    hss = [f.hs_m for f in fs]
-    if len(fs) == 2 and _disagree(hss[0], fs[0].sigma_hs_m, hss[1], fs[1].sigma_hs_m,
-                                  p.disagree_sigmas, False):
-        # a sigma too small for what one estimate got wrong: not a blend weighted by it
-        flags.append("hs_disagree")
-        hss[_second(fs, amb, hss, previous.hs_m if previous else math.nan)] = math.nan
-    hs, s_hs, w_hs = inverse_variance(hss, [f.sigma_hs_m for f in fs])
-    wps = [f.wp_rad_s for f in fs]
-    if len(fs) == 2 and _disagree(wps[0], fs[0].sigma_wp_rad_s, wps[1], fs[1].sigma_wp_rad_s,
-                                  p.disagree_sigmas, False):
-        # two different peaks (wave systems, or one misread): one of them, not a period
-        # between them
-        flags.append("wp_disagree")
-        wps[_second(fs, amb, wps, previous.wp_rad_s if previous else math.nan)] = math.nan
-    wp, s_wp, w_wp = inverse_variance(wps, [f.sigma_wp_rad_s for f in fs])
+    def one_of_two(values: list[float], sigmas: list[float], flag: str, before: float,
+                   circular: bool = False) -> list[float]:
+        """``values`` with the one left out (NaN) when two disagree, and ``flag`` raised."""
+        if len(fs) == 2 and _disagree(values[0], sigmas[0], values[1], sigmas[1],
+                                      p.disagree_sigmas, circular):
+            flags.append(flag)
+            values = list(values)
+            values[_second(fs, amb, values, before, circular)] = math.nan
+        return values
+
+    nan = math.nan
+    s_hss = [f.sigma_hs_m for f in fs]
+    # a sigma too small for what one estimate got wrong: not a blend weighted by it
+    hss = one_of_two([f.hs_m for f in fs], s_hss, "hs_disagree",
+                     previous.hs_m if previous else nan)
+    hs, s_hs, w_hs = inverse_variance(hss, s_hss)
+    # two different peaks (wave systems, or one misread): one of them, not a period between
+    s_wps = [f.sigma_wp_rad_s for f in fs]
+    wps = one_of_two([f.wp_rad_s for f in fs], s_wps, "wp_disagree",
+                     previous.wp_rad_s if previous else nan)
+    wp, s_wp, w_wp = inverse_variance(wps, s_wps)
     clear = [not f.dir_ambiguous for f in fs]
     use = clear if any(clear) else [True] * len(fs)
     dirs = [f.dir_to_deg if u else math.nan for f, u in zip(fs, use, strict=True)]
@@ -186,11 +192,9 @@ def fuse_sea_state(motion: WaveEstimate | None, gps: GpsWaveEstimate | None,
                    if math.isfinite(fs[i].dir_to_deg) else math.inf)
         dirs = [d if i == best else math.nan for i, d in enumerate(dirs)]
     s_dirs = [f.sigma_dir_deg for f in fs]
-    if len(fs) == 2 and _disagree(dirs[0], s_dirs[0], dirs[1], s_dirs[1], p.disagree_sigmas,
-                                  True):
-        flags.append("dir_disagree")  # as wp: no direction between two
-        dirs[_second(fs, amb, dirs, previous.dir_to_deg if previous else math.nan,
-                     circular=True)] = math.nan
+    # as wp: no direction between two
+    dirs = one_of_two(dirs, s_dirs, "dir_disagree", previous.dir_to_deg if previous else nan,
+                      circular=True)
     dir_to, s_dir, w_dir = _circular(dirs, s_dirs)
     weights = {"hs": dict(zip(names, w_hs, strict=True)),
                "wp": dict(zip(names, w_wp, strict=True)),
