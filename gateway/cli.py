@@ -465,5 +465,18 @@ def _signal_cause(e: BaseException) -> KeyboardInterrupt | SystemExit | None:
     return None
 
 
+def _run_as_module() -> int:
+    """``python -m gateway.cli``: :func:`main`, then clear CPython's "unhandled Ctrl-C" mark.
+
+    A Ctrl-C that lands inside a string ``exec`` (a dataclass or namedtuple being created by a
+    module imported mid-run) sets that mark even when :func:`main` catches the interrupt, and
+    ``-m`` then ends by re-raising SIGINT instead of exiting with the status returned (CPython
+    gh-128130). A string ``exec`` that completes clears it; the console script is not affected.
+    """
+    rc = main()
+    exec("None")  # a constant: only the interpreter's side effect is wanted
+    return rc
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(_run_as_module())
