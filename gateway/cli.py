@@ -146,6 +146,15 @@ def _cmd_reprocess(args: argparse.Namespace) -> int:
     if args.span_gap is not None and not (math.isfinite(args.span_gap) and args.span_gap > 0):
         raise ConfigError("<command line>", "--span-gap", "must be a finite number of seconds "
                           f"greater than 0 (got {args.span_gap})")
+    if args.split is not None and not (math.isfinite(args.split) and 0 < args.split <= 8760):
+        raise ConfigError("<command line>", "--split", "must be a number of hours greater than "
+                          f"0, at most 8760 (got {args.split})")
+    if args.warmup is not None:
+        if args.split is None:
+            raise UsageError("--warmup: only with --split HOURS")
+        if not (math.isfinite(args.warmup) and args.warmup >= 0):
+            raise ConfigError("<command line>", "--warmup", "must be a finite number of seconds, "
+                              f"0 or more (got {args.warmup})")
     if not 0 <= args.retries <= 100:
         raise ConfigError("<command line>", "--retries", f"must be 0..100 (got {args.retries})")
     if args.vessel is not None and not args.vessel.strip():
@@ -168,7 +177,13 @@ def _cmd_reprocess(args: argparse.Namespace) -> int:
         print(MISSING_EXTRA, file=sys.stderr)
         return 2
     from gateway.config import load_config
-    from gateway.fleet.plan import find_recordings, plan_spans, probe_file, vessel_gaps_s
+    from gateway.fleet.plan import (
+        find_recordings,
+        plan_spans,
+        probe_file,
+        split_spans,
+        vessel_gaps_s,
+    )
     from gateway.fleet.tasks import reprocess
 
     cfg = load_config(args.config) if args.config else None
@@ -184,6 +199,9 @@ def _cmd_reprocess(args: argparse.Namespace) -> int:
         conf = Path(args.config).resolve()
         key += f"\0{conf}\0{hashlib.sha256(conf.read_bytes()).hexdigest()}"
     spans = plan_spans(infos, vessel_gaps_s(infos, cfg, args.span_gap), config_key=key)
+    if args.split is not None:
+        warmup = vessel_gaps_s(infos, cfg, args.warmup)  # default: the estimators' memory
+        spans = split_spans(spans, args.split * 3600.0, warmup, config_key=key)
     res = reprocess(spans, outdir, config_path=args.config, workers=args.workers,
                     address=args.ray, retries=args.retries)
     return 1 if res.failed else 0
@@ -330,6 +348,14 @@ def build_parser() -> argparse.ArgumentParser:
     rq.add_argument("--span-gap", type=float, default=None, metavar="S",
                     help="a gap longer than S seconds ends a span (default: the estimators' "
                          "memory from the config, 6 h with the defaults)")
+    rq.add_argument("--split", type=float, default=None, metavar="HOURS",
+                    help="cut spans longer than this into pieces (at whole multiples of it in "
+                         "UTC) that run in parallel, each after a warm-up; estimates then equal "
+                         "a serial replay's only as far as the estimators forget in the warm-up "
+                         "(default: no cut, the serial result exactly)")
+    rq.add_argument("--warmup", type=float, default=None, metavar="S",
+                    help="with --split: seconds replayed before a piece and dropped (default: "
+                         "the estimators' memory, as --span-gap)")
     rq.add_argument("--retries", type=int, default=2, metavar="N",
                     help="retries of a failed task before it is reported (default 2)")
     rq.set_defaults(func=_cmd_reprocess)

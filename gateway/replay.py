@@ -88,6 +88,46 @@ class ReplayStats:
         return (self.last_ns - self.first_ns) / 1e9
 
 
+@dataclass(frozen=True, slots=True)
+class ReplayWindow:
+    """A piece of a longer replay (``gateway reprocess --split``): the input read from
+    ``feed_from_ns`` to ``feed_until_ns``, the output kept from ``emit_from_ns`` to
+    ``emit_until_ns`` (log times, UTC ns; half-open; None: unbounded on that side).
+
+    The stretch before ``emit_from_ns`` is the warm-up: the drivers, the synchronisation and the
+    estimators run through it and what they make is dropped. The stretch after ``emit_until_ns``
+    is a margin for records stamped before the end but made from later data (a sample
+    interpolated between two GPS fixes, an estimate due at the end).
+    """
+
+    feed_from_ns: int | None = None
+    emit_from_ns: int | None = None
+    emit_until_ns: int | None = None
+    feed_until_ns: int | None = None
+
+    def __post_init__(self) -> None:
+        bounds = [self.feed_from_ns, self.emit_from_ns, self.emit_until_ns, self.feed_until_ns]
+        given = [b for b in bounds if b is not None]
+        if given != sorted(given) or (self.feed_from_ns is not None and self.emit_from_ns is None) \
+                or (self.feed_until_ns is not None and self.emit_until_ns is None):
+            raise ValueError(f"window bounds out of order or missing: {bounds}")
+
+    def feeds(self, t_ns: int) -> bool:
+        """Whether an input message logged at ``t_ns`` is read."""
+        return ((self.feed_from_ns is None or t_ns >= self.feed_from_ns)
+                and (self.feed_until_ns is None or t_ns < self.feed_until_ns))
+
+    def emits(self, t_ns: int) -> bool:
+        """Whether an output record logged at ``t_ns`` is kept."""
+        return ((self.emit_from_ns is None or t_ns >= self.emit_from_ns)
+                and (self.emit_until_ns is None or t_ns < self.emit_until_ns))
+
+    def metadata(self) -> dict[str, str]:
+        """The bounds as the output's ``gateway.replay`` metadata ('' for None)."""
+        names = ("feed_from_ns", "emit_from_ns", "emit_until_ns", "feed_until_ns")
+        return {n: "" if (v := getattr(self, n)) is None else str(v) for n in names}
+
+
 def config_of_recording(paths: Sequence[Path]) -> GatewayConfig:
     """The config stored in the first file that has one (``gateway.config`` metadata)."""
     for p in paths:
@@ -354,8 +394,11 @@ def replay(paths: Sequence[Path], out: Path | None, cfg: GatewayConfig | None = 
            processors_factory: Callable[[GatewayConfig], Sequence[Processor]] | None = None,
            on_records: Callable[[Sequence[Record]], object] | None = None,
            on_schema: Callable[[str, Mapping[str, Any] | None], object] | None = None,
-           ) -> ReplayStats:
+           window: ReplayWindow | None = None) -> ReplayStats:
     """Run a replay; see the module docstring. ``speed`` None is as fast as possible.
+
+    ``window``: only a piece of the input is read and of the output kept (:class:`ReplayWindow`);
+    the output's metadata says so. None (the default) is the whole, byte for byte as before.
 
     ``on_records`` gets every batch written to OUT; ``on_schema`` the name and stored body of
     each copied message's schema, before the message (a live view, ``--foxglove``, advertises
@@ -402,7 +445,8 @@ def replay(paths: Sequence[Path], out: Path | None, cfg: GatewayConfig | None = 
             writer = RecordFile(out, {"gateway.config": {
                 "toml": cfg.text, "path": cfg.path, "version": __version__},
                 "gateway.replay": {"inputs": ",".join(p.name for p in paths),
-                                   "version": __version__}})
+                                   "version": __version__,
+                                   **(window.metadata() if window is not None else {})}})
         except BaseException:
             stream.close()
             raise
@@ -412,6 +456,7 @@ def replay(paths: Sequence[Path], out: Path | None, cfg: GatewayConfig | None = 
     # The writer gets the same records in the same order, so the file is the same; what was
     # produced before an error is written (see the finally below), as when written at once.
     pending: list[Record] = []
+    kept = 0  # records written when there is a window (records_out counts what was made)
 
     def write_pending() -> None:
         nonlocal pending
@@ -420,6 +465,12 @@ def replay(paths: Sequence[Path], out: Path | None, cfg: GatewayConfig | None = 
             writer.write(out)
 
     def sink(batch: Sequence[Record]) -> None:
+        nonlocal kept
+        if window is not None:
+            batch = [r for r in batch if window.emits(r.log_time_ns)]
+            kept += len(batch)
+            if not batch:
+                return
         if writer is not None:
             pending.extend(batch)
             if len(pending) >= _WRITE_BATCH:
@@ -443,6 +494,10 @@ def replay(paths: Sequence[Path], out: Path | None, cfg: GatewayConfig | None = 
         gc.freeze()
     try:
         for m in stream:
+            if window is not None and not window.feeds(m.log_time_ns):
+                if window.feed_until_ns is not None and m.log_time_ns >= window.feed_until_ns:
+                    break  # merged in log-time order: nothing later is fed
+                continue
             if speed is not None and m.topic.startswith("/raw/"):
                 t = m.log_time_ns
                 if prev_t is not None and t > prev_t:
@@ -477,6 +532,8 @@ def replay(paths: Sequence[Path], out: Path | None, cfg: GatewayConfig | None = 
             finally:
                 writer.close()
     rp.stats.wall_s = time.perf_counter() - t0
+    if window is not None:
+        rp.stats.records_out = kept
     if show:
         _progress(rp.stats, t0, final=True)
     return rp.stats

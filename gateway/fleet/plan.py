@@ -13,11 +13,19 @@ its file, never stopping the rest.
 A span's :attr:`Span.span_id` is a digest of its vessel, its files (resolved path, size, mtime)
 and the config given: a rerun recognises the spans it has done, and a changed input is a new
 span.
+
+:func:`split_spans` (``--split HOURS``) cuts a long span into pieces at whole multiples of the
+piece length in UTC, so that one ship's year runs on many workers: each piece replays a warm-up
+before its start (by default :func:`estimator_memory_s`) and a margin after its end, and keeps
+only its own stretch (:class:`~gateway.replay.ReplayWindow`). The pieces' outputs, end to end,
+cover the span once; an estimate of a piece equals the serial one as far as the estimators
+forget in the warm-up (see the docstring there).
 """
 
 from __future__ import annotations
 
 import hashlib
+import itertools
 import math
 import os
 import re
@@ -29,6 +37,7 @@ from pathlib import Path
 from gateway.config import GatewayConfig
 from gateway.errors import GatewayError
 from gateway.recording import iter_messages, read_file_metadata
+from gateway.replay import ReplayWindow
 
 #: The vessel of a file without a stored config, nor ``--vessel``.
 UNKNOWN_VESSEL = "unknown"
@@ -78,6 +87,9 @@ class Span:
         The first file's start and the last file's end.
     gaps_s : tuple of float
         The silences between consecutive files (each at most the gap threshold).
+    window : ReplayWindow or None
+        A piece of a split span (:func:`split_spans`): what of ``files`` is read and what of the
+        output kept; ``start_ns``, ``end_ns`` are then the piece's own stretch. None: all.
     """
 
     span_id: str
@@ -86,6 +98,7 @@ class Span:
     start_ns: int | None
     end_ns: int | None
     gaps_s: tuple[float, ...] = ()
+    window: ReplayWindow | None = None
 
     @property
     def paths(self) -> list[Path]:
@@ -281,6 +294,83 @@ def _span(vessel: str, files: list[FileInfo], gaps: list[float], config_key: str
     end = max(f.end_ns for f in files if f.end_ns is not None)
     return Span(_span_id(vessel, files, config_key), vessel, tuple(files), start, end,
                 tuple(gaps))
+
+
+#: Seconds read past a piece's end, for records stamped before it but made from later data.
+SPLIT_MARGIN_S = 120.0
+
+
+def split_spans(spans: Iterable[Span], piece_s: float, warmup_s: float | dict[str, float], *,
+                margin_s: float = SPLIT_MARGIN_S, config_key: str = "") -> list[Span]:
+    """Cut spans longer than ``piece_s`` into pieces that can run in parallel.
+
+    Parameters
+    ----------
+    spans : iterable of Span
+        From :func:`plan_spans` (unsplit).
+    piece_s : float
+        Piece length, s. The cuts fall on whole multiples of it in UTC (``86400``: midnights),
+        so the pieces of a span that grows keep their identities; a last piece shorter than
+        half of it joins the one before.
+    warmup_s : float or dict
+        Seconds replayed before a piece's start and dropped (one per vessel: a vessel missing
+        from the dict gets 0). Its files are part of the piece.
+    margin_s : float
+        Seconds replayed after a piece's end (:data:`SPLIT_MARGIN_S`).
+    config_key : str
+        As for :func:`plan_spans`.
+
+    Returns
+    -------
+    list of Span
+        In order; a span that needs no cut (or could not be probed) as it was. The first piece
+        of a span reads from the span's start, the last to its end.
+
+    Notes
+    -----
+    A piece's estimates equal the serial replay's only as far as the estimators forget in the
+    warm-up: the motion-RAO memory decays as ``exp(-age / memory_s)``, and what is learned once
+    and then held (the GPS-compass delay after the last turn, the current while it stays
+    observable, the hull lags' calibration) is learned again only if the warm-up has it.
+    ``gateway reprocess`` without ``--split`` gives the serial result exactly.
+    """
+    if not (math.isfinite(piece_s) and piece_s > 0):
+        raise ValueError(f"piece_s must be a finite number > 0 (got {piece_s})")
+    step = int(piece_s * 1e9)
+    margin = int(margin_s * 1e9)
+    out: list[Span] = []
+    for span in spans:
+        if span.start_ns is None or span.end_ns is None or span.window is not None \
+                or span.end_ns - span.start_ns <= step + step // 2:
+            out.append(span)
+            continue
+        w = warmup_s.get(span.vessel, 0.0) if isinstance(warmup_s, dict) else warmup_s
+        warm = int(w * 1e9) if math.isfinite(w) else span.end_ns - span.start_ns
+        cuts = list(range((span.start_ns // step + 1) * step, span.end_ns, step))
+        if cuts and span.end_ns - cuts[-1] < step // 2:
+            cuts.pop()
+        if cuts and cuts[0] - span.start_ns < step // 2:
+            cuts.pop(0)
+        if not cuts:
+            out.append(span)
+            continue
+        bounds: list[int | None] = [None, *cuts, None]
+        for a, b in itertools.pairwise(bounds):
+            win = ReplayWindow(feed_from_ns=None if a is None else a - warm, emit_from_ns=a,
+                               emit_until_ns=b, feed_until_ns=None if b is None else b + margin)
+            lo = span.start_ns if win.feed_from_ns is None else win.feed_from_ns
+            hi = span.end_ns + 1 if win.feed_until_ns is None else win.feed_until_ns
+            files = [f for f in span.files if f.end_ns is not None and f.start_ns is not None
+                     and f.end_ns >= lo and f.start_ns < hi]
+            key = f"{config_key}\0{win.metadata()}"
+            start = span.start_ns if a is None else a
+            end = span.end_ns if b is None else b
+            gaps = tuple(max(0.0, (n.start_ns - p.end_ns) / 1e9) for p, n in
+                         itertools.pairwise(files)
+                         if n.start_ns is not None and p.end_ns is not None)
+            out.append(Span(_span_id(span.vessel, files, key), span.vessel, tuple(files),
+                            start, end, gaps, win))
+    return out
 
 
 def vessel_gaps_s(files: Sequence[FileInfo], cfg: GatewayConfig | None = None,

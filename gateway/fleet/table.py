@@ -54,6 +54,7 @@ SPAN_SCHEMA = pa.schema([
     pa.field("files", pa.list_(pa.string())),
     pa.field("start_ns", pa.int64()),
     pa.field("end_ns", pa.int64()),
+    pa.field("warmup_from_ns", pa.int64()),  # a piece of a split span: read from here
     pa.field("frames", pa.int64()),
     pa.field("records", pa.int64()),
     pa.field("estimates", pa.int64()),

@@ -5,7 +5,8 @@ processors ``gateway replay`` uses (:func:`gateway.processing.processors_for`), 
 written to a temporary name in OUTDIR and renamed into place (so a killed task leaves nothing
 that looks done), the wave estimates streamed to the span's Parquet part on the way
 (:class:`~gateway.fleet.table.EstimateWriter`). The bytes are replay's: an unsplit span's MCAP
-equals a serial ``gateway replay`` of the same files (the same paths, the same config).
+equals a serial ``gateway replay`` of the same files (the same paths, the same config); a piece
+of a split span (:func:`~gateway.fleet.plan.split_spans`) is replay with its window.
 
 :func:`reprocess` is the driver: a local Ray instance (``ray.init(num_cpus=workers)``) or a
 cluster (``address``), at most ``2 * workers`` tasks in flight (a bounded queue however many
@@ -102,7 +103,7 @@ def run_span(span: Span, outdir: str, config_path: str | None = None,
     est = EstimateWriter(root / estimates_name(span), span.vessel, span.span_id)
     try:
         st = replay(span.paths, tmp, cfg, progress=False, processors_factory=processors_for,
-                    on_records=est.offer)
+                    on_records=est.offer, window=span.window)
     except BaseException:
         est.abort()
         tmp.unlink(missing_ok=True)
@@ -131,9 +132,11 @@ def _peak_rss_mib() -> float | None:
 
 
 def _entry(span: Span) -> dict[str, Any]:
+    w = span.window
     return {"span_id": span.span_id, "vessel": span.vessel,
             "files": [str(p) for p in span.paths], "start_ns": span.start_ns,
-            "end_ns": span.end_ns, "size": span.size}
+            "end_ns": span.end_ns, "size": span.size,
+            "warmup_from_ns": w.feed_from_ns if w is not None else None}
 
 
 def load_manifest(outdir: Path) -> dict[str, dict[str, Any]]:
