@@ -1,8 +1,10 @@
 """Benchmark of ``gateway reprocess``: a synthetic fleet on a local Ray instance, 1 and 2 workers.
 
 Run: ``.venv/bin/python benchmarks/bench_reprocess.py [--ships 4] [--files 2] [--file-s 900]
-[--dir DIR]`` (about 2 minutes with the defaults on this 2-core machine; ``--dir`` keeps the
-simulated fleet for the next run).
+[--dir DIR] [--split HOURS --warmup S]`` (about 2 minutes with the defaults on this 2-core
+machine; ``--dir`` keeps the simulated fleet for the next run). With ``--split`` each ship's span
+is cut into pieces (``gateway reprocess --split``): one ship on many workers; the rate then
+counts the recording kept, the warm-up being the cost of the cut.
 
 The fleet: ``--ships`` vessels, each ``--files`` consecutive recordings of ``--file-s`` seconds
 from the offline simulator (:func:`gateway.sim.offline.write_recording`, the demo scenario, a
@@ -28,7 +30,13 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from gateway.fleet.plan import find_recordings, plan_spans, probe_file, vessel_gaps_s  # noqa: E402
+from gateway.fleet.plan import (  # noqa: E402
+    find_recordings,
+    plan_spans,
+    probe_file,
+    split_spans,
+    vessel_gaps_s,
+)
 from gateway.fleet.tasks import reprocess  # noqa: E402
 from gateway.sim.config_text import gateway_config_text  # noqa: E402
 from gateway.sim.offline import DEFAULT_START_UTC_NS, write_recording  # noqa: E402
@@ -61,11 +69,14 @@ def make_fleet(root: Path, ships: int, files: int, file_s: float) -> list[Path]:
     return out
 
 
-def run(workers: int, root: Path, scratch: Path) -> dict[str, float]:
+def run(workers: int, root: Path, scratch: Path, split_h: float | None = None,
+        warmup_s: float = 0.0) -> dict[str, float]:
     import ray
 
     infos = [probe_file(p) for p in find_recordings([root])]
     spans = plan_spans(infos, vessel_gaps_s(infos))
+    if split_h is not None:
+        spans = split_spans(spans, split_h * 3600.0, warmup_s)
     t0 = time.perf_counter()
     ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False,
              configure_logging=False)
@@ -80,7 +91,8 @@ def run(workers: int, root: Path, scratch: Path) -> dict[str, float]:
     finally:
         ray.shutdown()
     assert not res.failed, res.failed
-    rec_s = sum(e["recording_s"] for e in res.done)
+    rec_s = sum((e["end_ns"] - e["start_ns"]) / 1e9 for e in res.done)  # kept, not warm-up
+    fed_s = sum(e["recording_s"] for e in res.done)
     frames = sum(e["frames"] for e in res.done)
     task_s = sum(e["wall_s"] for e in res.done)
     rss = [e["peak_rss_mib"] for e in res.done if e.get("peak_rss_mib") is not None]
@@ -88,7 +100,8 @@ def run(workers: int, root: Path, scratch: Path) -> dict[str, float]:
           f"Ray start {init_s:5.1f} s, wall {wall:6.1f} s, {rec_s / wall:6.0f}x real time, "
           f"{frames / wall:8.0f} frames/s; tasks' own time {task_s:6.1f} s, overhead per task "
           f"{(wall * workers - task_s) / len(res.done):5.2f} s; peak RSS per worker "
-          f"{max(rss, default=float('nan')):.0f} MiB")
+          f"{max(rss, default=float('nan')):.0f} MiB; replayed {fed_s / rec_s:.2f}x the "
+          "recording kept")
     return {"wall": wall, "rate": rec_s / wall, "task_s": task_s}
 
 
@@ -98,6 +111,10 @@ def main() -> int:
     ap.add_argument("--files", type=int, default=2, help="consecutive files per ship")
     ap.add_argument("--file-s", type=float, default=900.0, help="seconds per file")
     ap.add_argument("--dir", default=None, help="keep the simulated fleet here")
+    ap.add_argument("--split", type=float, default=None, metavar="HOURS",
+                    help="cut each ship's span into pieces of this many hours")
+    ap.add_argument("--warmup", type=float, default=0.0, metavar="S",
+                    help="with --split: seconds replayed before each piece")
     args = ap.parse_args()
     os.environ.setdefault("RAY_ENABLE_UV_RUN_RUNTIME_ENV", "0")
     with tempfile.TemporaryDirectory() as tmp:
@@ -109,8 +126,8 @@ def main() -> int:
               f"recording, {sum(p.stat().st_size for p in paths) / 1e6:.0f} MB "
               f"(made or found in {time.perf_counter() - t:.0f} s); {os.cpu_count()} CPUs, load "
               f"average {os.getloadavg()[0]:.1f} (other work on the machine skews the scaling)")
-        one = run(1, root, Path(tmp))
-        two = run(2, root, Path(tmp))
+        one = run(1, root, Path(tmp), args.split, args.warmup)
+        two = run(2, root, Path(tmp), args.split, args.warmup)
     print(f"scaling 1 -> 2 workers: {one['wall'] / two['wall']:.2f}x (load average now "
           f"{os.getloadavg()[0]:.1f})")
     fleet_year_h = 20 * 8760

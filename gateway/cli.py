@@ -176,32 +176,12 @@ def _cmd_reprocess(args: argparse.Namespace) -> int:
     except ImportError:
         print(MISSING_EXTRA, file=sys.stderr)
         return 2
-    from gateway.config import load_config
-    from gateway.fleet.plan import (
-        find_recordings,
-        plan_spans,
-        probe_file,
-        split_spans,
-        vessel_gaps_s,
-    )
+    from gateway.fleet.plan import plan_run
     from gateway.fleet.tasks import reprocess
 
-    cfg = load_config(args.config) if args.config else None
-    out_resolved = outdir.resolve()
-    paths = [p for p in find_recordings(args.recordings) if not p.is_relative_to(out_resolved)]
-    infos = [probe_file(p, args.vessel) for p in paths]
-    # A span's identity includes the version and the -c config's path and bytes: a rerun with
-    # another config (or gateway) into the same OUTDIR runs again instead of skipping.
-    key = __version__
-    if args.config:
-        import hashlib
-
-        conf = Path(args.config).resolve()
-        key += f"\0{conf}\0{hashlib.sha256(conf.read_bytes()).hexdigest()}"
-    spans = plan_spans(infos, vessel_gaps_s(infos, cfg, args.span_gap), config_key=key)
-    if args.split is not None:
-        warmup = vessel_gaps_s(infos, cfg, args.warmup)  # default: the estimators' memory
-        spans = split_spans(spans, args.split * 3600.0, warmup, config_key=key)
+    spans = plan_run(args.recordings, outdir, config=args.config, vessel=args.vessel,
+                     span_gap_s=args.span_gap, split_s=None if args.split is None
+                     else args.split * 3600.0, warmup_s=args.warmup)
     res = reprocess(spans, outdir, config_path=args.config, workers=args.workers,
                     address=args.ray, retries=args.retries)
     return 1 if res.failed else 0

@@ -411,3 +411,55 @@ def output_name(span: Span) -> str:
     if span.start_ns is not None:
         stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime(span.start_ns // 1_000_000_000))
     return f"{vessel_slug(span.vessel)}/{stamp}_{span.span_id}.mcap"
+
+
+def plan_run(recordings: Iterable[str | os.PathLike[str]], outdir: str | os.PathLike[str], *,
+             config: str | os.PathLike[str] | None = None, vessel: str | None = None,
+             span_gap_s: float | None = None, split_s: float | None = None,
+             warmup_s: float | None = None) -> list[Span]:
+    """The spans of a ``gateway reprocess`` run, from its command line's values.
+
+    Parameters
+    ----------
+    recordings : iterable of path
+        Files and directories (:func:`find_recordings`); what lies under ``outdir`` is left out
+        (an OUTDIR inside the recordings' tree holds outputs, not inputs).
+    outdir : path
+    config : path, optional
+        ``-c``: its path and bytes are part of every span's identity, with the gateway version,
+        so that a rerun with another config (or gateway) runs again instead of skipping.
+    vessel : str, optional
+        ``--vessel``.
+    span_gap_s : float, optional
+        ``--span-gap`` (default :func:`estimator_memory_s`).
+    split_s, warmup_s : float, optional
+        ``--split`` (in seconds here) and ``--warmup`` (default: the estimators' memory);
+        see :func:`split_spans`.
+
+    Returns
+    -------
+    list of Span
+
+    Raises
+    ------
+    GatewayError
+        No recordings, or an argument that is neither a file nor a directory.
+    ConfigError
+        ``config`` cannot be read or is not valid.
+    """
+    from gateway import __version__
+    from gateway.config import load_config
+
+    cfg = load_config(config) if config else None
+    out_resolved = Path(outdir).resolve()
+    paths = [p for p in find_recordings(recordings) if not p.is_relative_to(out_resolved)]
+    infos = [probe_file(p, vessel) for p in paths]
+    key = __version__
+    if config:
+        conf = Path(config).resolve()
+        key += f"\0{conf}\0{hashlib.sha256(conf.read_bytes()).hexdigest()}"
+    spans = plan_spans(infos, vessel_gaps_s(infos, cfg, span_gap_s), config_key=key)
+    if split_s is not None:
+        warmup = vessel_gaps_s(infos, cfg, warmup_s)
+        spans = split_spans(spans, split_s, warmup, config_key=key)
+    return spans
