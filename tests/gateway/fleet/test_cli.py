@@ -34,6 +34,12 @@ def _run(*args: str, env: dict[str, str] | None = None,
     (["--retries", "-1"], "--retries"),
     (["--vessel", " "], "--vessel"),
     (["--ray", ""], "--ray"),
+    (["--split", "0"], "--split"),
+    (["--split", "nan"], "--split"),
+    (["--split", "1e6"], "--split"),
+    (["--split", "1", "--warmup", "-1"], "--warmup"),
+    (["--split", "1", "--warmup", "inf"], "--warmup"),
+    (["--warmup", "60"], "--warmup"),
 ])
 def test_bad_arguments_exit_2_naming_the_flag_before_anything_is_made(
         fleet: Fleet, tmp_path: Path, args: list[str], flag: str) -> None:

@@ -1,7 +1,7 @@
 """``gateway reprocess --split``: pieces of a long span at whole multiples of the piece length,
 each replayed after a warm-up and kept to its own stretch; together they cover the span once,
 the sensors' and the synchronisation's records equal a serial replay's, the first piece equals
-it entirely; bad values exit 2; a real run on Ray and its rerun."""
+it entirely; a real run on Ray and its rerun (bad values: ``test_cli``)."""
 
 from __future__ import annotations
 
@@ -153,24 +153,6 @@ CLI = [sys.executable, "-m", "gateway.cli", "reprocess"]
 def _run(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run([*CLI, *args], capture_output=True, text=True, timeout=600,
                           env={**os.environ, "RAY_ENABLE_UV_RUN_RUNTIME_ENV": "0"})
-
-
-@pytest.mark.parametrize(("args", "flag"), [
-    (["--split", "0"], "--split"),
-    (["--split", "nan"], "--split"),
-    (["--split", "1e6"], "--split"),
-    (["--split", "1", "--warmup", "-1"], "--warmup"),
-    (["--split", "1", "--warmup", "inf"], "--warmup"),
-    (["--warmup", "60"], "--warmup"),
-])
-def test_bad_split_values_exit_2_naming_the_flag(fleet: Fleet, tmp_path: Path,
-                                                 args: list[str], flag: str) -> None:
-    out = tmp_path / "out"
-    r = _run(str(fleet.bravo), "-o", str(out), *args)
-    assert r.returncode == 2, r.stderr
-    assert flag in r.stderr and "Traceback" not in r.stderr
-    assert len(r.stderr.strip().splitlines()) == 1
-    assert not out.exists()
 
 
 def test_a_split_run_on_ray_covers_each_estimate_once_and_resumes(fleet: Fleet,
