@@ -91,8 +91,8 @@ def run(workers: int, root: Path, scratch: Path, split_h: float | None = None,
     finally:
         ray.shutdown()
     assert not res.failed, res.failed
-    rec_s = sum((e["end_ns"] - e["start_ns"]) / 1e9 for e in res.done)  # kept, not warm-up
-    fed_s = sum(e["recording_s"] for e in res.done)
+    rec_s = sum(e["recording_s"] for e in res.done)  # kept, not the warm-up
+    fed_s = sum(e["replayed_s"] for e in res.done)
     frames = sum(e["frames"] for e in res.done)
     task_s = sum(e["wall_s"] for e in res.done)
     rss = [e["peak_rss_mib"] for e in res.done if e.get("peak_rss_mib") is not None]

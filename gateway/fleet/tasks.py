@@ -117,8 +117,21 @@ def run_span(span: Span, outdir: str, config_path: str | None = None,
     return {**_entry(span), "status": "done", "output": output_name(span),
             "estimates_file": estimates_name(span), "frames": st.messages_in,
             "records": st.records_out, "estimates": est.rows, "gaps": gaps, "errors": errors,
-            "recording_s": st.span_s, "wall_s": time.perf_counter() - t0,
+            "recording_s": _kept_s(span, st.first_ns, st.last_ns), "replayed_s": st.span_s,
+            "wall_s": time.perf_counter() - t0,
             "peak_rss_mib": _peak_rss_mib()}
+
+
+def _kept_s(span: Span, first_ns: int | None, last_ns: int | None) -> float:
+    """Seconds of recording the span's outputs cover: all that was replayed, but for a piece
+    of a split span its own stretch (the warm-up and the margin are replayed, not kept)."""
+    if first_ns is None or last_ns is None:
+        return 0.0
+    w = span.window
+    if w is not None:
+        first_ns = first_ns if w.emit_from_ns is None else max(first_ns, w.emit_from_ns)
+        last_ns = last_ns if w.emit_until_ns is None else min(last_ns, w.emit_until_ns)
+    return max(0.0, (last_ns - first_ns) / 1e9)
 
 
 def _peak_rss_mib() -> float | None:
@@ -276,7 +289,8 @@ def reprocess(spans: Sequence[Span], outdir: Path, *, config_path: str | None = 
                     except Exception as e:  # any task failure is reported
                         entry = {**_entry(s), "status": "failed",
                                  "errors": [_failure_text(e)], "frames": 0, "records": 0,
-                                 "estimates": 0, "gaps": [], "recording_s": 0.0}
+                                 "estimates": 0, "gaps": [], "recording_s": 0.0,
+                                 "replayed_s": 0.0}
                         result.failed.append(entry)
                     else:
                         result.done.append(entry)

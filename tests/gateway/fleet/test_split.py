@@ -167,6 +167,10 @@ def test_a_split_run_on_ray_covers_each_estimate_once_and_resumes(fleet: Fleet,
     assert len(entries) == 4 and {e["status"] for e in entries} == {"done"}
     assert entries[0]["warmup_from_ns"] is None
     assert all(e["warmup_from_ns"] == e["start_ns"] - 240 * 10**9 for e in entries[1:])
+    # what the outputs cover adds up to the span once; the warm-ups are replayed on top
+    span_s = (entries[-1]["end_ns"] - entries[0]["start_ns"]) / 1e9
+    assert abs(sum(e["recording_s"] for e in entries) - span_s) < 1.0
+    assert all(e["replayed_s"] > e["recording_s"] + 200 for e in entries[1:])
     table = read_estimates(outdir)
     keys = list(zip(table["t_utc_ns"].to_pylist(), table["source"].to_pylist(), strict=True))
     assert keys and len(keys) == len(set(keys))
