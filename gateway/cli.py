@@ -331,8 +331,9 @@ def build_parser() -> argparse.ArgumentParser:
     rq.add_argument("--split", type=float, default=None, metavar="HOURS",
                     help="cut spans longer than this into pieces (at whole multiples of it in "
                          "UTC) that run in parallel, each after a warm-up; estimates then equal "
-                         "a serial replay's only as far as the estimators forget in the warm-up "
-                         "(default: no cut, the serial result exactly)")
+                         "a serial replay's only as far as the estimators forget in the warm-up; "
+                         "each piece replays warm-up / HOURS more (default: no cut, the serial "
+                         "result exactly)")
     rq.add_argument("--warmup", type=float, default=None, metavar="S",
                     help="with --split: seconds replayed before a piece and dropped (default: "
                          "the estimators' memory, as --span-gap)")

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import hashlib
 import itertools
+import logging
 import math
 import os
 import re
@@ -38,6 +39,8 @@ from gateway.config import GatewayConfig
 from gateway.errors import GatewayError
 from gateway.recording import iter_messages, read_file_metadata
 from gateway.replay import ReplayWindow
+
+log = logging.getLogger(__name__)
 
 #: The vessel of a file without a stored config, nor ``--vessel``.
 UNKNOWN_VESSEL = "unknown"
@@ -461,5 +464,10 @@ def plan_run(recordings: Iterable[str | os.PathLike[str]], outdir: str | os.Path
     spans = plan_spans(infos, vessel_gaps_s(infos, cfg, span_gap_s), config_key=key)
     if split_s is not None:
         warmup = vessel_gaps_s(infos, cfg, warmup_s)
+        longest = max(warmup.values(), default=0.0)
+        if longest > split_s / 2:
+            log.warning("--split %g h with a warm-up of %.1f h: a piece replays up to %.1f times "
+                        "its own stretch; pieces several times the warm-up cost less",
+                        split_s / 3600, longest / 3600, 1 + longest / split_s)
         spans = split_spans(spans, split_s, warmup, config_key=key)
     return spans
