@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import collections
 import json
+import logging
 import os
 import subprocess
 import sys
@@ -18,6 +19,7 @@ from gateway.fleet.plan import (
     SPLIT_MARGIN_S,
     FileInfo,
     Span,
+    plan_run,
     plan_spans,
     probe_file,
     split_spans,
@@ -185,3 +187,15 @@ def test_spans_without_times_are_left_as_they_are() -> None:
     bad = Span("0" * 16, "A", (FileInfo(Path("/x/bad.mcap"), "A", None, None, 1, 0, "bad"),),
                None, None)
     assert split_spans([bad], 60.0, 10.0) == [bad]
+
+
+def test_plan_run_warns_when_pieces_are_short_beside_their_warm_up(
+        fleet: Fleet, tmp_path: Path, caplog: pytest.LogCaptureFixture) -> None:
+    paths = [str(p) for p in fleet.alpha[:2]]
+    with caplog.at_level(logging.WARNING, logger="gateway.fleet.plan"):
+        pieces = plan_run(paths, tmp_path / "out", split_s=300.0, warmup_s=240.0)
+    assert len(pieces) == 4 and "replays up to 1.8 times" in caplog.text
+    caplog.clear()
+    with caplog.at_level(logging.WARNING, logger="gateway.fleet.plan"):
+        plan_run(paths, tmp_path / "out", split_s=600.0, warmup_s=240.0)
+    assert caplog.text == ""
