@@ -380,6 +380,10 @@ def _can_id(v: object) -> int | None:
     return None
 
 
+#: Seconds of wall time between two progress reports (the terminal line, ``on_progress``).
+PROGRESS_S = 0.2
+
+
 def _progress(stats: ReplayStats, t0: float, final: bool = False) -> None:
     wall = time.perf_counter() - t0
     speed = stats.span_s / wall if wall > 0 else 0.0
@@ -394,11 +398,14 @@ def replay(paths: Sequence[Path], out: Path | None, cfg: GatewayConfig | None = 
            processors_factory: Callable[[GatewayConfig], Sequence[Processor]] | None = None,
            on_records: Callable[[Sequence[Record]], object] | None = None,
            on_schema: Callable[[str, Mapping[str, Any] | None], object] | None = None,
-           window: ReplayWindow | None = None) -> ReplayStats:
+           window: ReplayWindow | None = None,
+           on_progress: Callable[[ReplayStats], object] | None = None) -> ReplayStats:
     """Run a replay; see the module docstring. ``speed`` None is as fast as possible.
 
     ``window``: only a piece of the input is read and of the output kept (:class:`ReplayWindow`);
     the output's metadata says so. None (the default) is the whole, byte for byte as before.
+    ``on_progress`` gets the stats so far about every :data:`PROGRESS_S` of wall time (what the
+    terminal line shows; ``gateway reprocess`` sends it from its workers).
 
     ``on_records`` gets every batch written to OUT; ``on_schema`` the name and stored body of
     each copied message's schema, before the message (a live view, ``--foxglove``, advertises
@@ -515,11 +522,14 @@ def replay(paths: Sequence[Path], out: Path | None, cfg: GatewayConfig | None = 
                 if on_schema is not None:
                     on_schema(m.schema, m.channel.schema)
             rp.feed(m)
-            if show:
+            if show or on_progress is not None:
                 now = time.perf_counter()
-                if now - last_shown > 0.2:
+                if now - last_shown > PROGRESS_S:
                     last_shown = now
-                    _progress(rp.stats, t0)
+                    if show:
+                        _progress(rp.stats, t0)
+                    if on_progress is not None:
+                        on_progress(rp.stats)
         rp.finish()
     finally:
         if freeze:

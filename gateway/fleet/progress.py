@@ -3,7 +3,9 @@
 One line rewritten in place (``\\r``) at most every :data:`INTERVAL_S`: spans done of all (and
 failed), frames replayed per second of wall time, recording hours per wall hour, and an ETA from
 the input bytes still to go at the rate so far (spans differ in length, bytes do not lie about
-it). Nothing of it when the stream is not a terminal; the summary is always written.
+it). The spans still running count with what their workers last reported
+(:meth:`Progress.span_progress`), so the line moves within a long span too. Nothing of it when
+the stream is not a terminal; the summary is always written.
 """
 
 from __future__ import annotations
@@ -51,9 +53,20 @@ class Progress:
         self.recording_s = 0.0
         self._t0 = time.perf_counter()
         self._shown = 0.0
+        #: spans running: (frames, bytes, recording s) so far, as their workers last reported
+        self._partial: dict[str, tuple[int, float, float]] = {}
 
-    def span_finished(self, *, ok: bool, frames: int, size: int, recording_s: float) -> None:
-        """One span's result is in."""
+    def span_progress(self, span_id: str, *, frames: int, fraction: float, size: int,
+                      recording_s: float) -> None:
+        """A running span's report: ``fraction`` (0..1) of its ``size`` bytes done."""
+        self._partial[span_id] = (frames, size * min(max(fraction, 0.0), 1.0), recording_s)
+        self.draw()
+
+    def span_finished(self, *, ok: bool, frames: int, size: int, recording_s: float,
+                      span_id: str | None = None) -> None:
+        """One span's result is in (what it reported while running is replaced by it)."""
+        if span_id is not None:
+            self._partial.pop(span_id, None)
         if ok:
             self.done += 1
         else:
@@ -61,20 +74,22 @@ class Progress:
         self.frames += frames
         self.bytes_done += size
         self.recording_s += recording_s
-        self.draw()
+        self.draw(force=True)  # a span's end shows at once, whatever the reports drew before
 
     def line(self) -> str:
         """The progress line (without ``\\r``)."""
         wall = max(time.perf_counter() - self._t0, 1e-9)
-        fps = self.frames / wall
+        frames = self.frames + sum(p[0] for p in self._partial.values())
+        done = self.bytes_done + sum(p[1] for p in self._partial.values())
+        rec_s = self.recording_s + sum(p[2] for p in self._partial.values())
         eta = "-"
-        if 0 < self.bytes_done < self.total_bytes:
-            eta = _hms(wall * (self.total_bytes - self.bytes_done) / self.bytes_done)
-        elif self.bytes_done >= self.total_bytes:
+        if 0 < done < self.total_bytes:
+            eta = _hms(wall * (self.total_bytes - done) / done)
+        elif done >= self.total_bytes:
             eta = _hms(0)
         failed = f", {self.failed} failed" if self.failed else ""
         return (f"spans {self.done + self.failed}/{self.total_spans}{failed}  "
-                f"{fps:9.0f} frames/s  {self.recording_s / wall:7.0f}x real time  ETA {eta}")
+                f"{frames / wall:9.0f} frames/s  {rec_s / wall:7.0f}x real time  ETA {eta}")
 
     def draw(self, force: bool = False) -> None:
         """Redraw the line (terminal only), at most every :data:`INTERVAL_S` unless ``force``."""

@@ -14,7 +14,9 @@ spans), each retried by Ray (``max_retries``; ``retry_exceptions`` too, so a cor
 retried like a killed worker) and then reported with its files, never stopping the rest. The
 manifest ``OUTDIR/manifest.json`` (written atomically after every span) records the spans done;
 a rerun skips those whose outputs are still there, so an interrupted run resumes. At the end
-``OUTDIR/spans.parquet`` is written from it.
+``OUTDIR/spans.parquet`` is written from it. On a terminal, the running tasks report their
+progress every :data:`REPORT_S` through a bounded Ray queue (a report that finds it full is
+dropped, counted in the span's entry), so the progress line moves within a long span.
 
 On a cluster, every node must see the recordings, the config and OUTDIR at the same paths (a
 shared file system) and have the gateway installed.
@@ -22,6 +24,7 @@ shared file system) and have the gateway installed.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -61,8 +64,37 @@ def _crash_if_asked(span: Span, crash_hook: str | None) -> None:
     os.kill(os.getpid(), signal.SIGKILL)
 
 
+#: Seconds of wall time between a task's progress reports.
+REPORT_S = 1.0
+#: Reports waiting for the driver at most (more are dropped, counted in the span's entry).
+REPORT_QUEUE = 256
+
+
+class _Reporter:
+    """A task's progress reports to the driver's queue: one every :data:`REPORT_S` at most,
+    never blocking (a full queue drops the report and counts it)."""
+
+    def __init__(self, span: Span, queue: Any) -> None:
+        self.span, self.queue = span, queue
+        self.dropped = 0
+        self._last = 0.0
+
+    def __call__(self, st: Any) -> None:
+        now = time.perf_counter()
+        if now - self._last < REPORT_S:
+            return
+        self._last = now
+        from ray.util.queue import Full
+
+        try:
+            self.queue.put_nowait((self.span.span_id, st.messages_in,
+                                   _kept_s(self.span, st.first_ns, st.last_ns)))
+        except Full:
+            self.dropped += 1
+
+
 def run_span(span: Span, outdir: str, config_path: str | None = None,
-             crash_hook: str | None = None) -> dict[str, Any]:
+             crash_hook: str | None = None, progress_queue: Any = None) -> dict[str, Any]:
     """Replay one span into OUTDIR; the task (runs in a Ray worker, or inline).
 
     Parameters
@@ -75,6 +107,9 @@ def run_span(span: Span, outdir: str, config_path: str | None = None,
         worker; relative paths in a stored one resolve as ``replay`` resolves them).
     crash_hook : str, optional
         Test-only (:func:`_crash_if_asked`).
+    progress_queue : ray.util.queue.Queue, optional
+        Where to report ``(span_id, frames, recording s)`` while the span runs
+        (:class:`_Reporter`).
 
     Returns
     -------
@@ -101,9 +136,10 @@ def run_span(span: Span, outdir: str, config_path: str | None = None,
     tmp = out.with_name(f".{out.name}.partial")
     cfg = load_config(config_path) if config_path else None
     est = EstimateWriter(root / estimates_name(span), span.vessel, span.span_id)
+    reporter = _Reporter(span, progress_queue) if progress_queue is not None else None
     try:
         st = replay(span.paths, tmp, cfg, progress=False, processors_factory=processors_for,
-                    on_records=est.offer, window=span.window)
+                    on_records=est.offer, window=span.window, on_progress=reporter)
     except BaseException:
         est.abort()
         tmp.unlink(missing_ok=True)
@@ -119,6 +155,7 @@ def run_span(span: Span, outdir: str, config_path: str | None = None,
             "records": st.records_out, "estimates": est.rows, "gaps": gaps, "errors": errors,
             "recording_s": _kept_s(span, st.first_ns, st.last_ns), "replayed_s": st.span_s,
             "wall_s": time.perf_counter() - t0,
+            "progress_dropped": reporter.dropped if reporter is not None else 0,
             "peak_rss_mib": _peak_rss_mib()}
 
 
@@ -260,6 +297,7 @@ def reprocess(spans: Sequence[Span], outdir: Path, *, config_path: str | None = 
             todo.append(s)
     progress = Progress(out, len(todo), sum(s.size for s in todo), skipped=len(result.skipped),
                         show=show_progress)
+    reports: Any = None  # the progress reports' queue, while a terminal shows them
     started = False
     if todo and not ray.is_initialized():
         os.environ.setdefault("RAY_ENABLE_UV_RUN_RUNTIME_ENV", "0")
@@ -277,13 +315,21 @@ def reprocess(spans: Sequence[Span], outdir: Path, *, config_path: str | None = 
                                                 retry_exceptions=True)
             pending: dict[Any, Span] = {}
             queue = list(reversed(todo))
+            reports = _report_queue() if progress.show else None
+            running: dict[str, Span] = {}
             while queue or pending:
                 while queue and len(pending) < 2 * slots:
                     s = queue.pop()
-                    pending[task.remote(s, str(outdir), config_path, crash_hook)] = s
-                ready, _ = ray.wait(list(pending), num_returns=1)
+                    pending[task.remote(s, str(outdir), config_path, crash_hook,
+                                        reports)] = s
+                    running[s.span_id] = s
+                ready, _ = ray.wait(list(pending), num_returns=1,
+                                    timeout=None if reports is None else REPORT_S)
+                if reports is not None:
+                    _take_reports(reports, running, progress)
                 for ref in ready:
                     s = pending.pop(ref)
+                    running.pop(s.span_id, None)
                     try:
                         entry = ray.get(ref)
                     except Exception as e:  # any task failure is reported
@@ -300,14 +346,44 @@ def reprocess(spans: Sequence[Span], outdir: Path, *, config_path: str | None = 
                         on_result(entry)
                     progress.span_finished(ok=entry["status"] == "done",
                                            frames=int(entry.get("frames", 0)), size=s.size,
-                                           recording_s=float(entry.get("recording_s", 0.0)))
+                                           recording_s=float(entry.get("recording_s", 0.0)),
+                                           span_id=s.span_id)
     finally:
+        if reports is not None:
+            with contextlib.suppress(Exception):  # the actor already gone with a dying Ray
+                reports.shutdown()
         if started:
             ray.shutdown()
         _write_spans_table(outdir, manifest)
     progress.finish([f"{', '.join(Path(p).name for p in e['files'])} ({e['vessel']}): "
                      f"{'; '.join(e['errors'])}" for e in result.failed])
     return result
+
+
+def _report_queue() -> Any:
+    """The queue the tasks report their progress to: a Ray actor taking no CPU."""
+    from ray.util.queue import Queue
+
+    return Queue(maxsize=REPORT_QUEUE, actor_options={"num_cpus": 0})
+
+
+def _take_reports(reports: Any, running: dict[str, Span], progress: Progress) -> None:
+    """Everything reported so far, into the progress line; reports of spans no longer running
+    (queued before their result came) are left out."""
+    from ray.util.queue import Empty
+
+    for _ in range(REPORT_QUEUE):
+        try:
+            span_id, frames, kept_s = reports.get_nowait()
+        except Empty:
+            return
+        s = running.get(span_id)
+        if s is None:
+            continue
+        length_s = ((s.end_ns - s.start_ns) / 1e9
+                    if s.start_ns is not None and s.end_ns is not None else 0.0)
+        progress.span_progress(span_id, frames=int(frames), size=s.size, recording_s=kept_s,
+                               fraction=kept_s / length_s if length_s > 0 else 0.0)
 
 
 def _write_spans_table(outdir: Path, manifest: dict[str, dict[str, Any]]) -> None:

@@ -131,6 +131,20 @@ def test_progress_line_and_summary() -> None:
     assert not math.isnan(p.frames)
 
 
+def test_running_spans_move_the_line_and_their_result_replaces_their_reports() -> None:
+    p = Progress(io.StringIO(), 2, 1000, show=True)
+    assert "ETA -" in p.line() and "        0 frames/s" in p.line()
+    p.span_progress("a", frames=4000, fraction=0.5, size=500, recording_s=300.0)
+    assert p.line().startswith("spans 0/2  ") and "ETA -" not in p.line()
+    assert "        0 frames/s" not in p.line() and "      0x real time" not in p.line()
+    p.span_finished(ok=True, frames=8000, size=500, recording_s=600.0, span_id="a")
+    p.span_progress("b", frames=0, fraction=0.0, size=500, recording_s=0.0)
+    assert p.frames == 8000 and p.line().startswith("spans 1/2  ")
+    p.span_finished(ok=True, frames=1, size=500, recording_s=1.0, span_id="b")
+    p.finish([])
+    assert "8001 frames" in p.stream.getvalue()  # type: ignore[attr-defined]
+
+
 def test_interrupted_on_a_terminal_then_resumed(fleet: Fleet, tmp_path: Path) -> None:
     """Ctrl-C (SIGINT) once the first span is in the manifest: the manifest stays valid, the
     rerun runs exactly the spans it does not hold; on a terminal the progress line is drawn."""

@@ -130,6 +130,19 @@ def test_a_rerun_runs_only_what_is_missing(first: tuple[Path, list[Span], Any, s
     assert len(third.skipped) == 3 and not third.done and len(third.failed) == 1
 
 
+def test_a_running_span_reports_its_progress_to_the_line(fleet: Fleet, ray_local: Any,
+                                                         tmp_path: Path) -> None:
+    """On a terminal the line moves before the span ends: the task's reports through the queue
+    (a 1200 s span, several seconds of replay against a report a second)."""
+    (span,) = _plan(list(fleet.alpha[:2]))
+    log = io.StringIO()
+    res = reprocess([span], tmp_path / "out", stream=log, show_progress=True)
+    assert [e["progress_dropped"] for e in res.done] == [0]
+    lines = [ln for ln in log.getvalue().split("\r") if ln.startswith("spans 0/1  ")]
+    assert lines, log.getvalue()
+    assert any(" 0 frames/s" not in ln and "ETA -" not in ln for ln in lines), lines
+
+
 def test_one_config_for_all_equals_replay_with_that_config(fleet: Fleet, ray_local: Any,
                                                           tmp_path: Path) -> None:
     from gateway.recording import read_file_metadata
