@@ -273,30 +273,41 @@ def plan_spans(files: Iterable[FileInfo], gap_s: float | dict[str, float], *,
         limit_ns = math.inf if math.isinf(threshold) else int(threshold * 1e9)
         ordered = sorted(by_vessel[vessel], key=lambda f: (f.start_ns or 0, str(f.path)))
         cur: list[FileInfo] = []
-        gaps: list[float] = []
         end_ns = 0
         for f in ordered:
             assert f.start_ns is not None and f.end_ns is not None
             if cur and f.start_ns - end_ns > limit_ns:
-                spans.append(_span(vessel, cur, gaps, config_key))
-                cur, gaps = [], []
-            if cur:
-                gaps.append(max(0.0, (f.start_ns - end_ns) / 1e9))
+                spans.append(_span(vessel, cur, config_key))
+                cur = []
             cur.append(f)
             end_ns = max(end_ns, f.end_ns) if len(cur) > 1 else f.end_ns
         if cur:
-            spans.append(_span(vessel, cur, gaps, config_key))
+            spans.append(_span(vessel, cur, config_key))
     for f in sorted(bad, key=lambda f: str(f.path)):
         spans.append(Span(_span_id(f.vessel, [f], config_key), f.vessel, (f,), f.start_ns,
                           f.end_ns))
     return spans
 
 
-def _span(vessel: str, files: list[FileInfo], gaps: list[float], config_key: str) -> Span:
+def _gaps_s(files: Sequence[FileInfo]) -> tuple[float, ...]:
+    """The silences between consecutive files (in time order), s: from the latest end so far
+    to the next start, 0 where they overlap."""
+    out: list[float] = []
+    end: int | None = None
+    for f in files:
+        if f.start_ns is None or f.end_ns is None:
+            continue
+        if end is not None:
+            out.append(max(0.0, (f.start_ns - end) / 1e9))
+        end = f.end_ns if end is None else max(end, f.end_ns)
+    return tuple(out)
+
+
+def _span(vessel: str, files: list[FileInfo], config_key: str) -> Span:
     start = files[0].start_ns
     end = max(f.end_ns for f in files if f.end_ns is not None)
     return Span(_span_id(vessel, files, config_key), vessel, tuple(files), start, end,
-                tuple(gaps))
+                _gaps_s(files))
 
 
 #: Seconds read past a piece's end, for records stamped before it but made from later data.
@@ -368,11 +379,8 @@ def split_spans(spans: Iterable[Span], piece_s: float, warmup_s: float | dict[st
             key = f"{config_key}\0{win.metadata()}"
             start = span.start_ns if a is None else a
             end = span.end_ns if b is None else b
-            gaps = tuple(max(0.0, (n.start_ns - p.end_ns) / 1e9) for p, n in
-                         itertools.pairwise(files)
-                         if n.start_ns is not None and p.end_ns is not None)
             out.append(Span(_span_id(span.vessel, files, key), span.vessel, tuple(files),
-                            start, end, gaps, win))
+                            start, end, _gaps_s(files), win))
     return out
 
 

@@ -199,3 +199,16 @@ def test_plan_run_warns_when_pieces_are_short_beside_their_warm_up(
     with caplog.at_level(logging.WARNING, logger="gateway.fleet.plan"):
         plan_run(paths, tmp_path / "out", split_s=600.0, warmup_s=240.0)
     assert caplog.text == ""
+
+
+def test_gaps_count_from_the_latest_end_so_far_in_spans_and_pieces() -> None:
+    def info(name: str, a: float, b: float) -> FileInfo:
+        return FileInfo(Path(f"/x/{name}"), "A", int(a * 1e9), int(b * 1e9), 10, 0)
+
+    files = [info("a", 0, 100), info("b", 50, 80), info("c", 120, 200)]
+    (span,) = plan_spans(files, 1000.0)
+    assert span.gaps_s == (0.0, 20.0)  # b lies inside a: c starts 20 s after a's end
+    long = [info(f"f{i}", S0 + i * H, S0 + (i + 1) * H - 30) for i in range(12)]
+    long.insert(3, info("inside", S0 + 3 * H - 900, S0 + 3 * H - 600))  # inside f2
+    pieces = split_spans(plan_spans(long, 60.0), 4 * H, H)
+    assert all(g in (0.0, 30.0) for p in pieces for g in p.gaps_s), [p.gaps_s for p in pieces]
