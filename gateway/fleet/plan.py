@@ -469,9 +469,13 @@ def plan_run(recordings: Iterable[str | os.PathLike[str]], outdir: str | os.Path
     if config:
         conf = Path(config).resolve()
         key += f"\0{conf}\0{hashlib.sha256(conf.read_bytes()).hexdigest()}"
-    spans = plan_spans(infos, vessel_gaps_s(infos, cfg, span_gap_s), config_key=key)
+    gaps = vessel_gaps_s(infos, cfg, span_gap_s)
+    spans = plan_spans(infos, gaps, config_key=key)
     if split_s is not None:
-        warmup = vessel_gaps_s(infos, cfg, warmup_s)
+        # both defaults are the estimators' memory: each vessel's stored config (and its RAO
+        # file) read once
+        warmup = gaps if warmup_s is None and span_gap_s is None else \
+            vessel_gaps_s(infos, cfg, warmup_s)
         longest = max(warmup.values(), default=0.0)
         if longest > split_s / 2:
             log.warning("--split %g h with a warm-up of %.1f h: a piece replays up to %.1f times "
