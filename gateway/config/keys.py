@@ -393,6 +393,10 @@ _GPS_VELOCITY_BOUNDS: Mapping[str, _Limit] = {
     "current_update_s": Bound(0.0, 3600.0, "s", lo_open=True),
     "current_sigma_max_m_s": Bound(0.0, 10.0, "m/s", lo_open=True),
     "log_max_age_s": Bound(0.0, 3600.0, "s"),
+    "fit_systems": Bound(0, 2),
+    "fit_min_speed_m_s": Bound(0.0, 50.0, "m/s"),
+    "fit_ambiguity_nll": Bound(0.0, 1000.0),
+    "fit_max_misfit": Bound(0.0, 1000.0, lo_open=True),
 }
 
 

@@ -336,7 +336,8 @@ def _derived() -> dict[str, dict[str, Any]]:
             "gateway.WavesGpsVelocity",
             "Current and wave components from the VI-GPS velocities (Arai et al.): current over "
             "ground (to), wave components (period, amplitude, height, relative and true direction, "
-            "sigma), Hs from the components, and how the water speed was obtained",
+            "sigma), Hs from the components, how the water speed was obtained, and under way the "
+            "directional fit (one or two systems: Hs, Tp, direction, spreading, sigmas)",
             {"current_speed_m_s": n, "current_dir_to_deg": n, "hs_m": n,
              "components": {"type": "array", "items": {
                  "type": "object", "properties": {
@@ -346,7 +347,18 @@ def _derived() -> dict[str, dict[str, Any]]:
              "sigma_current_m_s": n, "current_observable": b, "heading_deg": n,
              "speed_through_water_m_s": n, "water_speed_source": st, "water_speed_model": st,
              "steady": b, "flags": {"type": "array", "items": st},
-             "window_start_ns": {"type": "integer"}, "window_end_ns": {"type": "integer"}},
+             "window_start_ns": {"type": "integer"}, "window_end_ns": {"type": "integer"},
+             "fit": {"type": ["object", "null"], "properties": {
+                 **{k: n for k in ("hs_m", "sigma_hs_m", "tp_s", "sigma_tp_s", "wp_rad_s",
+                                   "rel_dir_deg", "dir_to_deg", "dir_from_deg", "sigma_dir_deg",
+                                   "spread_deg", "misfit")},
+                 "direction_ambiguous": b, "accepted": b, "n_evaluations": {"type": "integer"},
+                 "systems": {"type": "array", "items": {
+                     "type": "object", "properties": {
+                         **{k: n for k in ("hs_m", "tp_s", "rel_dir_deg", "dir_to_deg",
+                                           "dir_from_deg", "spread_deg", "sigma_hs_m",
+                                           "sigma_tp_s", "sigma_dir_deg", "mirror_nll")},
+                         "direction_basis": st}}}}}},
             ("current_speed_m_s", "current_dir_to_deg", "hs_m", "components")),
         "gateway.WavesSeaState": _flat(
             "gateway.WavesSeaState",

@@ -17,6 +17,7 @@ from gateway.estimators._resample import Resampler
 from gateway.estimators.gps_velocity.current import CurrentFilter
 from gateway.estimators.gps_velocity.feed import SpeedLogHold
 from gateway.estimators.gps_velocity.fft_part import FftPart, groups
+from gateway.estimators.gps_velocity.fit import fit_sea
 from gateway.estimators.gps_velocity.params import GpsVelocityParams
 from gateway.estimators.gps_velocity.results import GpsWaveEstimate, Remembered, WaveComponent
 from gateway.estimators.gps_velocity.spectra import segment_spectra
@@ -512,6 +513,17 @@ class GpsVelocityEstimator:
             flags.append("previous_estimate_used")
         if span <= p.heading_tol_deg:
             self._remember(t_end_ns, [cp for cp in decided if cp in comps])
+        fit = None
+        if p.fit_systems > 0 and span <= p.heading_tol_deg \
+                and math.hypot(e_lon, e_lat) >= p.fit_min_speed_m_s:
+            fit = fit_sea(sp.f_hz, sp.uu, sp.vv, sp.uv, sp.dof, heading_deg=heading,
+                          u_lon_m_s=e_lon, u_lat_m_s=e_lat, params=p,
+                          readings=[(cp.period_s, cp.rel_dir_deg, cp.amplitude_m,
+                                     cp.direction_basis in ("vertical_velocity",
+                                                            "previous_estimate"))
+                                    for cp in comps])
+            if fit is not None:
+                flags.append("fitted" if fit.accepted else "fit_rejected")
         dt = p.dt_ns
         return GpsWaveEstimate(
             t_ns=int(ks[-1]) * dt,
@@ -539,6 +551,7 @@ class GpsVelocityEstimator:
             t_lon_s=p.t_lon_s,
             t_lat_s=p.t_lat_s,
             lag_frequency=p.lag_frequency,
+            fit=fit,
         )
 
 

@@ -126,6 +126,23 @@ class GpsVelocityParams:
     log_max_age_s : float
         :meth:`GpsVelocityEstimator.update_samples`: a log sample serves velocity epochs up to
         this long after it.
+    fit_systems : int
+        Wave systems of the directional fit (:func:`~gateway.estimators.gps_velocity.fit.fit_sea`,
+        the estimate's ``fit``): 2 (default) keeps a second one where the Bayesian information
+        criterion prefers it (a swell and a wind sea), 1 fits one, 0 turns the fit off.
+    fit_min_speed_m_s : float
+        The fit runs on windows whose speed through the water is at least this: under way eq. 9
+        misreads the encounter spectrum that the Doppler shift has mixed; at rest it reads it
+        better than the fit.
+    fit_ambiguity_nll : float
+        A fitted system whose mirror image (the opposite direction) fits worse by less than
+        this many log-likelihood units takes the direction the vertical velocity gave eq. 9's
+        reading of its period, or is ambiguous without one; beyond it the encounter spectrum
+        decides (default 30: model errors alone make a few tens in beam seas).
+    fit_max_misfit : float
+        The fit counts (its figures replace eq. 9's in the sea state) while its deviance per bin
+        is at most this (0.85 is a correct model's mean at 6 degrees of freedom; a long-crested
+        sea, narrower than the model's cos-2s can be, gives 1.5-2: eq. 9 reads it well).
     """
 
     fs_hz: float = 1.0
@@ -168,6 +185,10 @@ class GpsVelocityParams:
     current_update_s: float | None = None
     current_sigma_max_m_s: float = 0.1
     log_max_age_s: float = 5.0
+    fit_systems: int = 2
+    fit_min_speed_m_s: float = 1.5
+    fit_ambiguity_nll: float = 30.0
+    fit_max_misfit: float = 1.3
 
     def __post_init__(self) -> None:
         if not (self.fs_hz > 0 and math.isfinite(self.fs_hz)):
@@ -235,6 +256,14 @@ class GpsVelocityParams:
                 raise ValueError(f"{name} must be > 0")
         if self.current_update_s is not None and not self.current_update_s > 0:
             raise ValueError("current_update_s must be > 0")
+        if self.fit_systems not in (0, 1, 2):
+            raise ValueError("fit_systems must be 0, 1 or 2")
+        if not (self.fit_min_speed_m_s >= 0 and math.isfinite(self.fit_min_speed_m_s)):
+            raise ValueError("fit_min_speed_m_s must be finite and >= 0")
+        if not (self.fit_ambiguity_nll >= 0 and math.isfinite(self.fit_ambiguity_nll)):
+            raise ValueError("fit_ambiguity_nll must be finite and >= 0")
+        if not self.fit_max_misfit > 0:
+            raise ValueError("fit_max_misfit must be > 0")
 
     @classmethod
     def preset(cls, name: str, **overrides: Any) -> GpsVelocityParams:

@@ -1,5 +1,6 @@
 """What the GPS-velocity estimator publishes: :class:`GpsWaveEstimate` (one
-``/waves/gps_velocity`` message) and its :class:`WaveComponent` and :class:`Alternative`."""
+``/waves/gps_velocity`` message), its :class:`WaveComponent` and :class:`Alternative`, and the
+directional fit's :class:`SeaFit` of :class:`FittedSystem`."""
 
 from __future__ import annotations
 
@@ -147,6 +148,91 @@ class WaveComponent:
         }
 
 
+#: How a fitted system's direction was chosen: the encounter spectrum alone decided it (its
+#: mirror image fits worse by at least ``fit_ambiguity_nll``: eq. 6 maps the two directions to
+#: different encounter frequencies), a component of the same period the vertical velocity decided
+#: (eq. 9's reading), or nothing did (``ambiguous``: the direction is one of two, the other listed)
+FIT_BASES = ("encounter_spectrum", "vertical_velocity", "ambiguous")
+
+@dataclass(frozen=True)
+class FittedSystem:
+    """One wave system of a :class:`SeaFit` (the absolute frequency domain).
+
+    ``rel_dir_deg`` is where it goes relative to the bow (180 a head sea, positive from port),
+    ``spread_deg`` the standard deviation of its directions (0.5 long-crested, 30-40 a wind sea);
+    ``mirror_nll`` how much worse its mirror image (the opposite direction) fits, in
+    log-likelihood units; ``direction_basis`` one of :data:`FIT_BASES`.
+    """
+
+    hs_m: float
+    tp_s: float
+    rel_dir_deg: float
+    dir_to_deg: float
+    dir_from_deg: float
+    spread_deg: float
+    sigma_hs_m: float
+    sigma_tp_s: float
+    sigma_dir_deg: float
+    mirror_nll: float
+    direction_basis: str
+
+    def to_message(self) -> dict[str, Any]:
+        return {k: (_num(v) if isinstance(v, float) else v) for k, v in self.__dict__.items()}
+
+
+@dataclass(frozen=True)
+class SeaFit:
+    """The fitted sea of one window (:func:`fit_sea`).
+
+    Attributes
+    ----------
+    hs_m, sigma_hs_m : float
+        ``4 sqrt(m0)`` of the fitted spectrum (every system, the whole frequency range) and its
+        standard deviation (the likelihood's curvature, widened for the bins' correlation).
+    tp_s, sigma_tp_s, wp_rad_s : float
+        The peak of the summed frequency spectrum and its system's period sigma.
+    rel_dir_deg, dir_to_deg, dir_from_deg, sigma_dir_deg : float
+        The mean direction of the system that holds the peak.
+    spread_deg : float
+        Its spread (standard deviation of the directions).
+    direction_ambiguous : bool
+        That system's direction is one of two (``direction_basis`` ``"ambiguous"``).
+    systems : tuple of FittedSystem
+        Largest first; two where the Bayesian information criterion prefers them to one.
+    misfit : float
+        Mean ``tr(S^-1 C) - log det(S^-1 C) - 2`` per bin: the deviance of the fit, 0.85 on
+        average for a correct model at 6 degrees of freedom (a complex Wishart ``C`` of 3
+        segments: ``-psi(3) - psi(2) + 2 log 3``), larger for a sea the model cannot describe.
+    accepted : bool
+        ``misfit <= fit_max_misfit``: the estimate's figures are the fit's (the sea state uses
+        them); otherwise eq. 9's, and the fit is shown for what it is.
+    n_evaluations : int
+        Likelihood evaluations spent.
+    """
+
+    hs_m: float
+    sigma_hs_m: float
+    tp_s: float
+    sigma_tp_s: float
+    wp_rad_s: float
+    rel_dir_deg: float
+    dir_to_deg: float
+    dir_from_deg: float
+    sigma_dir_deg: float
+    spread_deg: float
+    direction_ambiguous: bool
+    systems: tuple[FittedSystem, ...]
+    misfit: float
+    accepted: bool
+    n_evaluations: int
+
+    def to_message(self) -> dict[str, Any]:
+        out: dict[str, Any] = {k: (_num(v) if isinstance(v, float) else v)
+                               for k, v in self.__dict__.items() if k != "systems"}
+        out["systems"] = [s.to_message() for s in self.systems]
+        return out
+
+
 @dataclass(frozen=True, eq=False)
 class GpsWaveEstimate:
     """One estimate: the fields of ``/waves/gps_velocity`` and how it was made.
@@ -196,6 +282,10 @@ class GpsWaveEstimate:
         The eq. 7 lags this estimate was made with (:meth:`GpsVelocityEstimator.set_lags`).
     lag_frequency : str
         Where they were evaluated, ``"wave"`` or ``"encounter"``.
+    fit : SeaFit or None
+        The directional fit of the window (``fit_systems``; under way at ``fit_min_speed_m_s``
+        or more, on a steady heading): the sea eq. 9's reading becomes once each direction is
+        carried to its own encounter frequency. None where it did not run.
     """
 
     t_ns: int
@@ -223,6 +313,7 @@ class GpsWaveEstimate:
     t_lon_s: float = math.nan
     t_lat_s: float = math.nan
     lag_frequency: str = ""
+    fit: SeaFit | None = None
 
     def to_message(self) -> dict[str, Any]:
         """The JSON-ready ``/waves/gps_velocity`` message (non-finite numbers become null)."""
@@ -241,5 +332,6 @@ class GpsWaveEstimate:
             "flags": list(self.flags),
             "window_start_ns": int(self.window_start_ns),
             "window_end_ns": int(self.window_end_ns),
+            "fit": self.fit.to_message() if self.fit is not None else None,
         }
 

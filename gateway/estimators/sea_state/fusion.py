@@ -16,7 +16,12 @@ from gateway.estimators.gps_velocity.results import GpsWaveEstimate
 from gateway.estimators.motion_rao.results import WaveEstimate
 from gateway.estimators.sea_state.params import SeaStateParams
 from gateway.estimators.sea_state.results import SOURCES, SeaState, SourceFigures
-from gateway.estimators.sea_state.sources import gps_figures, motion_figures, resolve_gps
+from gateway.estimators.sea_state.sources import (
+    fit_figures,
+    gps_figures,
+    motion_figures,
+    resolve_gps,
+)
 from gateway.spectra import jonswap
 
 __all__ = ["SeaStateFuser", "fuse_sea_state", "inverse_variance"]
@@ -126,8 +131,10 @@ def fuse_sea_state(motion: WaveEstimate | None, gps: GpsWaveEstimate | None,
     unambiguous one when the other is ambiguous, else the one nearer ``previous`` (a
     stationary sea), else the motion-RAO estimate (the reference the GPS ambiguities are
     decided by). A source whose direction stays ambiguous is left out
-    of the direction when the other's is not. The GPS ambiguities are first decided by the
-    motion-RAO estimate (:func:`~gateway.estimators.sea_state.sources.resolve_gps`). The
+    of the direction when the other's is not. The GPS estimate counts with its directional fit
+    where it has one (:func:`~gateway.estimators.sea_state.sources.fit_figures`), else with eq.
+    9's components; its ambiguities are first decided by the motion-RAO estimate
+    (:func:`~gateway.estimators.sea_state.sources.resolve_gps`). The
     spectrum is the motion-RAO's scaled by ``(Hs / Hs_motion)^2`` (its shape; its grid), or with
     the GPS alone a JONSWAP spectrum of its Hs and Tp.
 
@@ -146,7 +153,12 @@ def fuse_sea_state(motion: WaveEstimate | None, gps: GpsWaveEstimate | None,
         figs["motion_rao"] = motion_figures(motion, p)
         if motion.ambiguous:
             flags.append("motion_rao_ambiguous")
-    if gps is not None and math.isfinite(gps.hs_m):
+    fitted = fit_figures(gps, figs.get("motion_rao"), p) if gps is not None else None
+    if fitted is not None:
+        figs["gps_velocity"], resolved, alternatives = fitted
+        if figs["gps_velocity"].dir_ambiguous:
+            flags.append("direction_ambiguous")
+    elif gps is not None and math.isfinite(gps.hs_m):
         reading = resolve_gps(gps, figs.get("motion_rao"), p)
         figs["gps_velocity"] = gps_figures(gps, reading, p)
         if reading is not None:

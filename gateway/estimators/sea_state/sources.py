@@ -3,7 +3,8 @@ ambiguities the motion-RAO estimate decides.
 
 :func:`motion_figures` (the Welch sampling variance of the motion-RAO spectrum),
 :func:`gps_figures` (Arai et al. eqs. 10-13 and the chi-square sampling sigma of the
-GPS-velocity components, after :func:`resolve_gps`).
+GPS-velocity components, after :func:`resolve_gps`), :func:`fit_figures` (the GPS estimate's
+directional fit, where it ran: used instead of the components).
 """
 
 from __future__ import annotations
@@ -357,6 +358,75 @@ def gps_figures(g: GpsWaveEstimate, reading: GpsReading | None,
         window_start_ns=int(g.window_start_ns),
         window_end_ns=int(g.window_end_ns),
     )
+
+
+def fit_figures(g: GpsWaveEstimate, motion: SourceFigures | None,
+                params: SeaStateParams) -> tuple[SourceFigures, tuple[str, ...],
+                                                  tuple[dict[str, Any], ...]] | None:
+    """The GPS-velocity estimate's figures from its directional fit (``g.fit``), with the
+    direction the motion-RAO estimate decides where the fit leaves it ambiguous.
+
+    Parameters
+    ----------
+    g : GpsWaveEstimate
+    motion : SourceFigures or None
+        The motion-RAO figures in force.
+    params : SeaStateParams
+
+    Returns
+    -------
+    (SourceFigures, resolved, alternatives) or None
+        None without an accepted fit (:func:`resolve_gps` and :func:`gps_figures` then read
+        eq. 9's components). ``resolved`` is ``("direction_ambiguous",)`` where the motion-RAO
+        direction chose; ``alternatives`` holds the opposite direction while it stays ambiguous.
+
+    Notes
+    -----
+    ``sigma_Hs`` is the fit's own (the likelihood's curvature) with the lags' part of
+    :func:`gps_figures` (the fit reads the same waves through the same eq. 7) and
+    ``gps_sigma_rel Hs`` in quadrature; ``sigma_wp = wp sigma_Tp / Tp``; the direction's sigma is
+    the fit's. An ambiguous direction (the fit's ``direction_ambiguous``: its mirror image fits
+    alike and no decided eq. 9 reading is near its period) takes the one of the two nearest the
+    motion-RAO's when that estimate is valid, unambiguous and within ``resolve_max_deg``.
+    """
+    f = g.fit
+    if f is None or not f.accepted or not (math.isfinite(f.hs_m) and f.tp_s > 0):
+        return None
+    p = params
+    lag = _lag_m0_sigma(g, p.lag_sigma_rel)
+    m0 = (f.hs_m / 4.0) ** 2
+    sigma_lag = f.hs_m * lag / (2.0 * m0) if m0 > 0 else 0.0
+    sigma_hs = math.sqrt(_finite0(f.sigma_hs_m) ** 2 + sigma_lag**2
+                         + (p.gps_sigma_rel * f.hs_m) ** 2)
+    dir_to, amb = f.dir_to_deg, f.direction_ambiguous
+    resolved: tuple[str, ...] = ()
+    if amb and _motion_usable(motion) and motion is not None:
+        opts = (dir_to, mod360(dir_to + 180.0))
+        best = min(opts, key=lambda d: abs(wrap180_scalar(d - motion.dir_to_deg)))
+        if abs(wrap180_scalar(best - motion.dir_to_deg)) <= p.resolve_max_deg:
+            dir_to, amb, resolved = best, False, ("direction_ambiguous",)
+    alts: tuple[dict[str, Any], ...] = ()
+    if amb:
+        rel = wrap180_scalar(f.rel_dir_deg + 180.0)
+        alts = ({"kind": "180", "branch": "", "period_s": f.tp_s, "amplitude_m": f.hs_m / 4.0,
+                 "rel_dir_deg": rel, "dir_from_deg": mod360(dir_to)},)
+    wp = 2.0 * math.pi / f.tp_s
+    sigma_wp = wp * f.sigma_tp_s / f.tp_s if math.isfinite(f.sigma_tp_s) else math.nan
+    figs = SourceFigures(
+        source="gps_velocity",
+        hs_m=f.hs_m,
+        sigma_hs_m=_clamp(sigma_hs, p.hs_sigma_floor_m),
+        wp_rad_s=wp,
+        sigma_wp_rad_s=_clamp(sigma_wp, p.wp_sigma_floor_rad_s),
+        dir_to_deg=dir_to,
+        sigma_dir_deg=_clamp(f.sigma_dir_deg, p.dir_sigma_floor_deg, p.dir_sigma_max_deg),
+        dir_ambiguous=amb,
+        heading_deg=float(g.heading_deg),
+        steady=bool(g.steady),
+        window_start_ns=int(g.window_start_ns),
+        window_end_ns=int(g.window_end_ns),
+    )
+    return figs, resolved, alts
 
 
 def _lag_m0_sigma(g: GpsWaveEstimate, sigma_rel: float) -> float:

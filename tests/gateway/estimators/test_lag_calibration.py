@@ -300,12 +300,16 @@ def test_the_estimate_carries_its_measured_spectra_and_lags() -> None:
 
 
 def test_the_message_has_no_new_field() -> None:
+    # the spectra the calibration reads stay attributes; "fit" is the directional fit's (null
+    # at rest, as here)
     t, u, v, h = _sea_record(600)
     e = GpsVelocityEstimator(GpsVelocityParams(water_speed="drifting")).update(t, u, v, h)[-1]
-    assert set(e.to_message()) == {
+    msg = e.to_message()
+    assert set(msg) == {
         "current_speed_m_s", "current_dir_to_deg", "hs_m", "components", "sigma_current_m_s",
         "current_observable", "heading_deg", "speed_through_water_m_s", "water_speed_source",
-        "water_speed_model", "steady", "flags", "window_start_ns", "window_end_ns"}
+        "water_speed_model", "steady", "flags", "window_start_ns", "window_end_ns", "fit"}
+    assert msg["fit"] is None
 
 
 def test_set_lags_applies_from_the_next_estimate_never_to_the_past() -> None:
