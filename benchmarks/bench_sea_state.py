@@ -24,8 +24,10 @@ Truth
     to truth and estimate). Tp and the direction the waves come from: the dominant system's (the
     largest ``hs^2 tp``).
 Scores
-    Per estimator (``motion_rao``, ``gps_velocity``: its largest component's period and
-    direction, ``sea_state`` when the gateway publishes it) and relative direction: |Hs error|
+    Per estimator (``motion_rao``; ``gps_velocity`` as published: its directional fit where it
+    ran (under way) and was accepted, else eq. 9's Hs with its largest component's period and
+    direction; ``gps_eq9``: eq. 9's reading always, the paper's method beside the fit;
+    ``sea_state`` when the gateway publishes it) and relative direction: |Hs error|
     median and p90 (%), |Tp error| median (%), the share of windows with the period within 10 %,
     |direction error| p90 (deg), windows scored. Only windows inside a leg (not reaching back
     into the turn before it) that the estimator calls steady are scored. ``fused<=best+sigma``:
@@ -63,6 +65,9 @@ KN = 1852.0 / 3600.0
 BETAS = (180.0, 135.0, 90.0, 45.0, 0.0, -45.0, -90.0, -135.0)
 TURN_S = 150.0  # between legs: the turn and the synchronisation settling
 SOURCES = ("motion_rao", "gps_velocity", "sea_state")
+#: What is scored: each topic, and the GPS-velocity estimate twice: as published (its directional
+#: fit where it ran) and as eq. 9 reads it (Hs and the largest component)
+SCORED = ("motion_rao", "gps_velocity", "gps_eq9", "sea_state")
 #: Components per wave system: each has one frequency and one direction, so a spread sea needs
 #: many for several directions to share each Welch bin (with few, every bin is long-crested
 #: from a random direction, and the motions say so)
@@ -164,14 +169,20 @@ def _circ(a: float, b: float) -> float:
     return abs((a - b + 180.0) % 360.0 - 180.0)
 
 
-def _estimate_fields(topic: str, m: dict[str, Any]) -> tuple[float, float, float, float]:
-    """(Hs, Tp, dir_from, sigma_hs) of a message; NaN where it has none."""
+def _estimate_fields(topic: str, m: dict[str, Any],
+                     eq9: bool = False) -> tuple[float, float, float, float]:
+    """(Hs, Tp, dir_from, sigma_hs) of a message; NaN where it has none. A GPS-velocity message
+    counts with its fit where it has one, unless ``eq9``."""
     nan = math.nan
 
     def f(x: Any) -> float:
         return float(x) if isinstance(x, int | float) else nan
 
     if topic == "/waves/gps_velocity":
+        fit = m.get("fit")
+        if fit and fit.get("accepted") and not eq9:
+            return (f(fit.get("hs_m")), f(fit.get("tp_s")), f(fit.get("dir_from_deg")),
+                    f(fit.get("sigma_hs_m")))
         comps = m.get("components") or []
         c = max(comps, key=lambda c: f(c.get("amplitude_m"))) if comps else {}
         return f(m.get("hs_m")), f(c.get("period_s")), f(c.get("dir_from_deg")), nan
@@ -209,11 +220,14 @@ def score(sim: Path, rep: Path, betas: tuple[float, ...],
         if j - i < 100:
             continue
         hs_true = 4.0 * float(np.std(e[i:j]))
-        hs, tp, dfrom, sig = _estimate_fields(m.topic, msg)
-        out[m.topic.rsplit("/", 1)[1]].append({
-            "beta": betas[leg], "t_end_ns": b, "hs_err": (hs - hs_true) / hs_true,
-            "tp_err": (tp - dom["tp_s"]) / dom["tp_s"],
-            "dir_err": _circ(dfrom, dom["dir_from_deg"]), "sigma_hs_rel": sig / hs_true})
+        name = m.topic.rsplit("/", 1)[1]
+        for label, eq9 in ((name, False),) + ((("gps_eq9", True),) if name == "gps_velocity"
+                                              else ()):
+            hs, tp, dfrom, sig = _estimate_fields(m.topic, msg, eq9)
+            out[label].append({
+                "beta": betas[leg], "t_end_ns": b, "hs_err": (hs - hs_true) / hs_true,
+                "tp_err": (tp - dom["tp_s"]) / dom["tp_s"],
+                "dir_err": _circ(dfrom, dom["dir_from_deg"]), "sigma_hs_rel": sig / hs_true})
     return out
 
 
@@ -234,8 +248,10 @@ def _row(label: str, rows: list[dict[str, Any]]) -> str:
 
 
 def _fused_check(res: dict[str, list[dict[str, Any]]]) -> str:
+    """The fused sea state against its sources where both are scored: within the better one's
+    |Hs error| plus its own sigma, and strictly better than both."""
     by_t = {src: {r["t_end_ns"]: r for r in res.get(src, [])} for src in SOURCES}
-    n = ok = 0
+    n = ok = both = n_both = 0
     for t_end, f in by_t["sea_state"].items():
         others = [abs(by_t[s][t_end]["hs_err"]) for s in ("motion_rao", "gps_velocity")
                   if t_end in by_t[s] and math.isfinite(by_t[s][t_end]["hs_err"])]
@@ -244,7 +260,12 @@ def _fused_check(res: dict[str, list[dict[str, Any]]]) -> str:
         n += 1
         sig = f["sigma_hs_rel"] if math.isfinite(f["sigma_hs_rel"]) else 0.0
         ok += abs(f["hs_err"]) <= min(others) + sig
-    return f"fused<=best+sigma {ok}/{n}" if n else "fused<=best+sigma: no sea state"
+        if len(others) == 2:
+            n_both += 1
+            both += abs(f["hs_err"]) < min(others)
+    if not n:
+        return "fused<=best+sigma: no sea state"
+    return f"fused<=best+sigma {ok}/{n}; fused better than both {both}/{n_both}"
 
 
 def _seeds(text: str) -> list[int]:
@@ -288,12 +309,12 @@ def main(argv: list[str] | None = None) -> int:
                     res[src] += rows
             print(f"\n{case.name} ({case.vessel}, {case.speed_kn:g} kn, {case.sea}; "
                   f"{time.perf_counter() - t_case:.0f} s)\n{head}")
-            for src in SOURCES:
+            for src in SCORED:
                 for b in betas:
                     rows = [r for r in res.get(src, []) if r["beta"] == b]
                     if rows:
                         print(_row(f"{src} beta {b:g}", rows))
-            for src in SOURCES:
+            for src in SCORED:
                 rows = res.get(src, [])
                 print(_row(f"{src} all", rows) + (" (none)" if not rows else ""))
                 print(_row(f"{src} following", [r for r in rows if abs(r["beta"]) < 90.0]))

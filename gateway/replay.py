@@ -421,6 +421,24 @@ def replay(paths: Sequence[Path], out: Path | None, cfg: GatewayConfig | None = 
     RecordingError
         A file is not MCAP, or there is no stored config and none was given.
     """
+    from threadpoolctl import threadpool_limits
+
+    # One BLAS thread, as in the daemon (gateway.daemon): the estimators' products are small,
+    # and a pool of spinning threads costs more than it brings (a step of the GPS-velocity
+    # estimator's L-BFGS fit took 0.6 ms beside one, 4 us without).
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _replay(paths, out, cfg, speed=speed, progress=progress,
+                       processors_factory=processors_factory, on_records=on_records,
+                       on_schema=on_schema, window=window, on_progress=on_progress)
+
+
+def _replay(paths: Sequence[Path], out: Path | None, cfg: GatewayConfig | None, *,
+            speed: float | None, progress: bool | None,
+            processors_factory: Callable[[GatewayConfig], Sequence[Processor]] | None,
+            on_records: Callable[[Sequence[Record]], object] | None,
+            on_schema: Callable[[str, Mapping[str, Any] | None], object] | None,
+            window: ReplayWindow | None,
+            on_progress: Callable[[ReplayStats], object] | None) -> ReplayStats:
     paths = [Path(p) for p in paths]
     if out is not None:
         check_output(out, [*paths, *([cfg.path] if cfg is not None and cfg.path else [])])
