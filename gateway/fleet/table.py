@@ -9,8 +9,9 @@ Columns of the estimates (:data:`ESTIMATE_SCHEMA`): ``vessel``, ``span_id``, ``t
 record's time: the end of the estimate's window), ``source`` (``motion_rao``, ``gps_velocity``,
 ``sea_state``), ``hs_m``, ``tp_s``, ``wp_rad_s``, ``rel_dir_deg``, ``dir_from_deg``, ``steady``,
 ``sigma_hs_m``, ``sigma_tp_s``, ``sigma_wp_rad_s``, ``sigma_dir_deg``; null where a source has
-none (the motion-RAO and GPS-velocity messages carry no sigmas; the GPS's period and direction
-are those of its first component, the one the fusion reads).
+none (the motion-RAO message carries no sigmas; a GPS-velocity record counts with its
+directional fit where the fit was accepted, sigmas included, as the fusion does, else with
+eq. 9's Hs and its first component's period and direction, without sigmas).
 
 pyarrow is imported here at module level: the package's other modules import this one lazily.
 """
@@ -96,7 +97,12 @@ def estimate_row(vessel: str, span_id: str, rec: Record) -> dict[str, Any] | Non
         row[k] = _num(m.get(k))
     steady = m.get("steady")
     row["steady"] = steady if isinstance(steady, bool) else None
-    if source == "gps_velocity":
+    fit = m.get("fit") if source == "gps_velocity" else None
+    if isinstance(fit, dict) and fit.get("accepted") is True:
+        # the figures the sea state used: the directional fit's, with its sigmas
+        for k in _FLOATS:
+            row[k] = _num(fit.get(k))
+    elif source == "gps_velocity":
         comps = m.get("components")
         first = comps[0] if isinstance(comps, list) and comps and isinstance(comps[0], dict) \
             else {}
