@@ -154,6 +154,20 @@ class Latest:
             out.append(f"GPS vel.:   Hs {_num(gv, 'hs_m', '.2f', ' m')}  T "
                        f"{_num(dom, 'period_s', '.1f', ' s')}  from {_dir_from(dom)}  current "
                        f"{_current(gv)}")
+            fit = gv.get("fit")
+            if isinstance(fit, Mapping):
+                # under way: the directional fit, the figures the sea state takes when accepted
+                systems = fit.get("systems")
+                n = len(systems) if isinstance(systems, list) else 0
+                out.append(f"  GPS fit:  Hs {_num(fit, 'hs_m', '.2f')} "
+                           f"±{_num(fit, 'sigma_hs_m', '.2f', ' m')}  Tp "
+                           f"{_num(fit, 'tp_s', '.1f', ' s')}  from "
+                           f"{_num(fit, 'dir_from_deg', '.0f', '°')}"
+                           f"{'?' if fit.get('direction_ambiguous') else ''}  spread "
+                           f"{_num(fit, 'spread_deg', '.0f', '°')}  {n} system"
+                           f"{'s' if n != 1 else ''}  "
+                           f"{'accepted' if fit.get('accepted') else 'rejected'} (misfit "
+                           f"{_num(fit, 'misfit', '.2f')})")
         if mr is not None and gv is not None:
             # the two papers' answers to the same question, with the age of each: the motion
             # estimator only runs while the ship keeps station, so its newest may be older

@@ -155,10 +155,17 @@ def _read(paths: Sequence[PathLike], num: _Values, damaged: list[str]
                 good = [c for c in comps if isinstance(c, dict)
                         and math.isfinite(num(c.get("amplitude_m"), "amplitude_m"))]
                 big = max(good, key=lambda c: _num(c.get("amplitude_m"))) if good else None
+            fit = msg.get("fit")
             gps.t.append(t)
-            gps.hs.append(num(msg.get("hs_m"), "hs_m"))
-            gps.tp.append(num(big.get("period_s"), "period_s") if big else math.nan)
-            gps.rel.append(num(big.get("rel_dir_deg"), "rel_dir_deg") if big else math.nan)
+            if isinstance(fit, dict) and fit.get("accepted") is True:
+                # under way: the directional fit the sea state takes
+                gps.hs.append(num(fit.get("hs_m"), "hs_m"))
+                gps.tp.append(num(fit.get("tp_s"), "tp_s"))
+                gps.rel.append(num(fit.get("rel_dir_deg"), "rel_dir_deg"))
+            else:
+                gps.hs.append(num(msg.get("hs_m"), "hs_m"))
+                gps.tp.append(num(big.get("period_s"), "period_s") if big else math.nan)
+                gps.rel.append(num(big.get("rel_dir_deg"), "rel_dir_deg") if big else math.nan)
             gps.steady.append(True)
         elif m.topic == "/truth/sea":
             main = _main_system(msg.get("systems"))

@@ -51,6 +51,12 @@ def sentences_for(r: Record) -> list[str]:
     m = r.message
     if r.topic in _WAVE_SOURCES:
         src = _WAVE_SOURCES[r.topic]
+        fit = m.get("fit") if src == "G" else None
+        if isinstance(fit, Mapping) and fit.get("accepted") is True:
+            # the GPS-velocity estimate's accepted directional fit: the figures the sea state
+            # takes from it (else its Hs alone: eq. 9's components carry the rest)
+            m = {**fit, "steady": m.get("steady", True), "current_speed_m_s":
+                 m.get("current_speed_m_s"), "current_dir_to_deg": m.get("current_dir_to_deg")}
         out = [f"PGWWV,{src},{_f(m.get('hs_m'), '.2f')},{_f(m.get('tp_s'), '.1f')},"
                f"{_f(m.get('dir_from_deg'), '.1f')},{_f(m.get('rel_dir_deg'), '.1f')},"
                f"{'A' if m.get('steady', True) else 'V'}"]

@@ -37,6 +37,22 @@ def test_side_by_side_line_with_ages_and_ambiguity() -> None:
     assert "T 11.4 s" in gps and "current 0.50 m/s to 44°" in gps
 
 
+def test_the_gps_fit_is_shown_under_its_estimate() -> None:
+    fit = {"hs_m": 2.41, "sigma_hs_m": 0.18, "tp_s": 10.6, "dir_from_deg": 31.0,
+           "direction_ambiguous": False, "spread_deg": 24.0, "systems": [{}, {}],
+           "accepted": True, "misfit": 0.97}
+    lt = Latest()
+    lt.offer([_rec("/waves/gps_velocity", {"hs_m": 2.0, "components": [], "fit": fit})])
+    line = next(ln for ln in lt.lines() if ln.startswith("  GPS fit:"))
+    assert "Hs 2.41 ±0.18 m" in line and "Tp 10.6 s" in line and "from 31°" in line
+    assert "2 systems" in line and "accepted (misfit 0.97)" in line
+    lt.offer([_rec("/waves/gps_velocity", {"hs_m": 2.0, "components": [],
+                                           "fit": {**fit, "accepted": False}})])
+    assert any("rejected" in ln for ln in lt.lines() if ln.startswith("  GPS fit:"))
+    lt.offer([_rec("/waves/gps_velocity", {"hs_m": 2.0, "components": [], "fit": None})])
+    assert not any(ln.startswith("  GPS fit:") for ln in lt.lines())
+
+
 def test_no_side_by_side_line_with_one_estimator() -> None:
     lt = Latest()
     lt.offer([_rec("/waves/gps_velocity", {"hs_m": 1.0, "components": []})])

@@ -73,3 +73,16 @@ def test_tcp_json_passes_the_sea_state_with_the_waves_prefix_and_by_default() ->
             await out.close()
 
     asyncio.run(main())
+
+
+def test_the_gps_sentence_carries_its_accepted_fit() -> None:
+    fit = {"hs_m": 2.4, "tp_s": 10.5, "dir_from_deg": 30.0, "rel_dir_deg": 160.0,
+           "accepted": True}
+    base = {"hs_m": 2.0, "components": [], "steady": True, "current_speed_m_s": 0.3,
+            "current_dir_to_deg": 90.0}
+    rec = Record("/waves/gps_velocity", "gateway.WavesGpsVelocity", 1, 1, {**base, "fit": fit})
+    assert sentences_for(rec)[:2] == ["PGWWV,G,2.40,10.5,30.0,160.0,A", "PGWCU,0.300,90.0"]
+    for other in (None, {**fit, "accepted": False}):
+        rec = Record("/waves/gps_velocity", "gateway.WavesGpsVelocity", 1, 1,
+                     {**base, "fit": other})
+        assert sentences_for(rec)[0] == "PGWWV,G,2.00,,,,A"
