@@ -388,11 +388,15 @@ def fit_sea(f_hz: FloatArray, c_uu: FloatArray, c_vv: FloatArray, c_uv: ComplexA
                                                   [x1[0] - 0.7, math.log(tp), b,
                                                    _LOG_S0]]),)),
                        key=lambda t: t[0])
+        # the two best second systems that differ in direction by more than 60 deg
         starts2 = [cands[0][1]]
+        alt2 = next((x for _, x in cands[1:] if _distinct(x[6], cands[0][1][6], 60.0)), None)
+        if alt2 is not None:
+            starts2.append(alt2)
         if len(comps) == 2:
             starts2.append(np.concatenate(comps))
         l2, x2 = min((_minimise(lik, x0) for x0 in starts2), key=lambda t: t[0])
-        if 2.0 * l2 + 8.0 * math.log(n_bins) < 2.0 * l1 + 4.0 * math.log(n_bins):
+        if 2.0 * l2 + 4.0 * math.log(n_bins) < 2.0 * l1:  # BIC: 4 more parameters
             best_l, best_x = l2, x2
     # each system's mirror image: the one that fits better, and by how much
     n_sys = best_x.size // 4

@@ -188,7 +188,9 @@ class SeaFit:
     ----------
     hs_m, sigma_hs_m : float
         ``4 sqrt(m0)`` of the fitted spectrum (every system, the whole frequency range) and its
-        standard deviation (the likelihood's curvature, widened for the bins' correlation).
+        standard deviation (the likelihood's curvature, widened for the bins' correlation: the
+        sampling part only; the model's own error is not in it, the sea state adds
+        ``gps_sigma_rel``).
     tp_s, sigma_tp_s, wp_rad_s : float
         The peak of the summed frequency spectrum and its system's period sigma.
     rel_dir_deg, dir_to_deg, dir_from_deg, sigma_dir_deg : float
