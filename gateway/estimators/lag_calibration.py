@@ -27,7 +27,7 @@ from gateway.angles import wrap180_scalar
 from gateway.encounter import encounter_frequency
 from gateway.estimators.gps_velocity.params import GpsVelocityParams
 from gateway.estimators.gps_velocity.results import GpsWaveEstimate
-from gateway.estimators.gps_velocity.spectra import data_window
+from gateway.estimators.gps_velocity.spectra import window_leakage
 from gateway.estimators.motion_rao.results import WaveEstimate
 
 FloatArray = NDArray[np.float64]
@@ -300,7 +300,7 @@ def predicted_velocity_spectra(gps: GpsWaveEstimate, motion: WaveEstimate,
     hp = 1.0 - 1.0 / (1.0 + (f_sub / fc) ** (2 * gps_params.lowpass_order))
     sub_u *= hp**2
     sub_v *= hp**2
-    kern = _leakage(gps_params, f_k, f_sub)
+    kern = window_leakage(gps_params, f_k, f_sub, _OSR)
     # 2 x variance: the GPS spectra's A_k^2 units (sum C / 2 = variance)
     return 2.0 * kern @ sub_u, 2.0 * kern @ sub_v, math.cos(2.0 * beta0)
 
@@ -310,17 +310,6 @@ def _reference_speed(motion: WaveEstimate) -> float:
     motion-RAO's station-keeping mode (whatever the GPS estimator's water-speed model believes
     while the current is not yet observable)."""
     return motion.speed_m_s if math.isfinite(motion.speed_m_s) else 0.0
-
-
-def _leakage(p: GpsVelocityParams, f_k: FloatArray, f_sub: FloatArray) -> FloatArray:
-    """Fraction of a sinusoid at ``f_sub`` that the windowed periodogram puts into bin ``f_k``
-    (its columns sum to 1 for a frequency inside the band: Parseval)."""
-    n = p.n_fft
-    win = data_window(p.window, n)
-    pad = np.abs(np.fft.fft(win, n * _OSR)) ** 2 / (n * float(np.sum(win**2)))
-    df = p.fs_hz / n
-    off = np.rint((f_k[:, None] - f_sub[None, :]) / (df / _OSR)).astype(np.int64)
-    return np.asarray(pad[off % (n * _OSR)])
 
 
 class LagCalibrator:

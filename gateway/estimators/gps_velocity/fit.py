@@ -17,7 +17,7 @@ from gateway.constants import G_M_S2
 from gateway.estimators.gps_velocity.equations import response_complex
 from gateway.estimators.gps_velocity.params import GpsVelocityParams
 from gateway.estimators.gps_velocity.results import FittedSystem, SeaFit
-from gateway.estimators.gps_velocity.spectra import data_window, window_enbw_bins
+from gateway.estimators.gps_velocity.spectra import window_enbw_bins, window_leakage
 
 __all__ = ["VelocityModel", "fit_sea"]
 
@@ -112,7 +112,7 @@ class VelocityModel:
         self._n = n_sub + 1
         f_sub = f_lo + (np.arange(n_sub) + 0.5) * df / _OSR
         hp = 1.0 - 1.0 / (1.0 + (np.abs(f_sub) / p.current_cutoff_hz) ** (2 * p.lowpass_order))
-        kern = _leakage(p, f_k, f_sub) * (hp**2)[None, :]
+        kern = window_leakage(p, f_k, f_sub, _OSR) * (hp**2)[None, :]
         self._kern = np.hstack([kern, np.zeros((f_k.size, 1))])
         # the hull meets each cell at its encounter frequency (the FFT of a lagged signal holds
         # F(|w_e|), outrun or not), or, with lag_frequency = "wave", at its (signed) wave one
@@ -151,16 +151,6 @@ class VelocityModel:
 def _exponent(spread_rad: float) -> float:
     """The cos-2s exponent of a spread (standard deviation, rad): ``s = 2 / sigma^2 - 1``."""
     return max(2.0 / (spread_rad * spread_rad) - 1.0, 0.1)
-
-
-def _leakage(p: GpsVelocityParams, f_k: FloatArray, f_sub: FloatArray) -> FloatArray:
-    """Fraction of a sinusoid at ``f_sub`` that the windowed periodogram puts into bin ``f_k``."""
-    n = p.n_fft
-    win = data_window(p.window, n)
-    pad = np.abs(np.fft.fft(win, n * _OSR)) ** 2 / (n * float(np.sum(win**2)))
-    df = p.fs_hz / n
-    off = np.rint((f_k[:, None] - f_sub[None, :]) / (df / _OSR)).astype(np.int64)
-    return np.asarray(pad[off % (n * _OSR)])
 
 
 class _Likelihood:

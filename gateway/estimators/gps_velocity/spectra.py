@@ -135,3 +135,31 @@ def window_enbw_bins(window: str) -> float:
     float
     """
     return enbw_bins(data_window(window, 1024))
+
+
+def window_leakage(p: GpsVelocityParams, f_k: FloatArray, f_sub: FloatArray,
+                   osr: int) -> FloatArray:
+    """Fraction of a sinusoid at each of ``f_sub`` that a windowed periodogram of ``p`` puts
+    into each bin ``f_k`` (its columns sum to 1 for a frequency inside the band: Parseval).
+
+    Parameters
+    ----------
+    p : GpsVelocityParams
+        ``n_fft``, ``fs_hz`` and ``window``.
+    f_k : ndarray, shape (n,)
+        The bins, Hz.
+    f_sub : ndarray, shape (m,)
+        Frequencies on a grid ``osr`` times finer than the bins', Hz.
+    osr : int
+        Sub-bins per bin.
+
+    Returns
+    -------
+    ndarray, shape (n, m)
+    """
+    n = p.n_fft
+    win = data_window(p.window, n)
+    pad = np.abs(np.fft.fft(win, n * osr)) ** 2 / (n * float(np.sum(win**2)))
+    df = p.fs_hz / n
+    off = np.rint((f_k[:, None] - f_sub[None, :]) / (df / osr)).astype(np.int64)
+    return np.asarray(pad[off % (n * osr)])
