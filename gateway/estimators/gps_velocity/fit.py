@@ -303,19 +303,20 @@ def fit_sea(f_hz: FloatArray, c_uu: FloatArray, c_vv: FloatArray, c_uv: ComplexA
 
         L = n sum_k [log det S_k + tr(S_k^-1 C_k)],
 
-    minimised by L-BFGS-B with its analytic gradient from a coarse grid of starts and from the
-    mirror image of the best (one system); a second system is started from a grid about the
-    first and kept where the Bayesian information criterion ``2 L + 4 m log n_bins`` (``m``
-    systems) prefers it. Eq. 9 reads each bin as one wave of one direction; under way the
-    encounter spectrum mixes directions whose Doppler shifts differ (a short-crested sea, a
-    swell and a wind sea met at one encounter frequency) and the fit places each direction
-    where eq. 6 takes it. The same shift makes a direction and its opposite fit differently:
-    where they fit alike (at rest, or beam seas) the vertical velocity's reading decides
-    (``readings``), or the system is flagged ambiguous. Sigmas: the inverse Hessian of ``L`` (by
-    differences of the gradient), times the window's equivalent noise bandwidth in bins (the
-    bins' correlation), by the delta method for ``Hs``. A noise floor of ``4 sigma_U^2 / N``
-    (the velocity's white noise) and 1e-4 of each channel's largest bin keeps ``S_k``
-    invertible.
+    minimised by L-BFGS-B with its analytic gradient: one system from the best of a coarse grid,
+    the best one 60 deg away from it and eq. 9's largest reading; a second system from the two
+    best of a grid about the first (60 deg apart) and eq. 9's two largest readings, kept where
+    the Bayesian information criterion ``2 L + 4 m log n_bins`` (``m`` systems) prefers it; then
+    each system's mirror image, refitted on its own side. Eq. 9 reads each bin as one wave of
+    one direction; under way the encounter spectrum mixes directions whose Doppler shifts differ
+    (a short-crested sea, a swell and a wind sea met at one encounter frequency) and the fit
+    places each direction where eq. 6 takes it. The same shift makes a direction and its
+    opposite fit differently: where they fit alike (at rest, or beam seas) the vertical
+    velocity's reading decides (``readings``), or the system is flagged ambiguous. Sigmas: the
+    inverse Hessian of ``L`` (by differences of the gradient), times the window's equivalent
+    noise bandwidth in bins (the bins' correlation), by the delta method for ``Hs``. A noise
+    floor of ``4 sigma_U^2 / N`` (the velocity's white noise) and 1e-4 of each channel's largest
+    bin keeps ``S_k`` invertible.
 
     References
     ----------
