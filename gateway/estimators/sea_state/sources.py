@@ -408,8 +408,10 @@ def fit_figures(g: GpsWaveEstimate, motion: SourceFigures | None,
     alts: tuple[dict[str, Any], ...] = ()
     if amb:
         rel = wrap180_scalar(f.rel_dir_deg + 180.0)
-        alts = ({"kind": "180", "branch": "", "period_s": f.tp_s, "amplitude_m": f.hs_m / 4.0,
-                 "rel_dir_deg": rel, "dir_from_deg": mod360(dir_to)},)
+        # amplitude: of the sine of the fit's variance, A^2 / 2 = m0 (the components' units)
+        alts = ({"kind": "180", "branch": "", "period_s": f.tp_s,
+                 "amplitude_m": f.hs_m / (2.0 * math.sqrt(2.0)), "rel_dir_deg": rel,
+                 "dir_from_deg": mod360(dir_to)},)
     wp = 2.0 * math.pi / f.tp_s
     sigma_wp = wp * f.sigma_tp_s / f.tp_s if math.isfinite(f.sigma_tp_s) else math.nan
     figs = SourceFigures(

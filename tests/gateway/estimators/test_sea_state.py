@@ -11,7 +11,13 @@ import jsonschema
 import numpy as np
 import pytest
 
-from gateway.estimators.gps_velocity.results import Alternative, GpsWaveEstimate, WaveComponent
+from gateway.estimators.gps_velocity.results import (
+    Alternative,
+    FittedSystem,
+    GpsWaveEstimate,
+    SeaFit,
+    WaveComponent,
+)
 from gateway.estimators.motion_rao.results import WaveEstimate
 from gateway.estimators.sea_state import (
     SeaStateFuser,
@@ -284,3 +290,48 @@ def test_of_two_that_disagree_the_one_nearer_the_previous_sea_state_is_kept() ->
     assert fuser.last is None
     st_reset = fuser.update(motion=astray, gps=g2)
     assert st_reset is not None and st_reset.weights["hs"]["motion_rao"] == 1.0
+
+
+# -- the GPS estimate's directional fit (issue 19, under way) ------------------------------------
+
+def _fit(hs_m: float = 2.4, tp_s: float = 10.0, dir_from_deg: float = 30.0,
+         accepted: bool = True, ambiguous: bool = False) -> SeaFit:
+    dir_to = (dir_from_deg + 180.0) % 360.0
+    rel = ((dir_to + 180.0) % 360.0) - 180.0  # heading 0
+    s = FittedSystem(hs_m=hs_m, tp_s=tp_s, rel_dir_deg=rel, dir_to_deg=dir_to,
+                     dir_from_deg=dir_from_deg, spread_deg=25.0, sigma_hs_m=0.05,
+                     sigma_tp_s=0.3, sigma_dir_deg=4.0, mirror_nll=0.5,
+                     direction_basis="ambiguous" if ambiguous else "encounter_spectrum")
+    return SeaFit(hs_m=hs_m, sigma_hs_m=0.05, tp_s=tp_s, sigma_tp_s=0.3,
+                  wp_rad_s=2 * math.pi / tp_s, rel_dir_deg=rel, dir_to_deg=dir_to,
+                  dir_from_deg=dir_from_deg, sigma_dir_deg=4.0, spread_deg=25.0,
+                  direction_ambiguous=ambiguous, systems=(s,), misfit=0.9, accepted=accepted,
+                  n_evaluations=300)
+
+
+def test_an_accepted_fit_is_the_gps_figures() -> None:
+    p = SeaStateParams()
+    g = replace(_gps((_component(period_s=8.0, amplitude_m=0.5),)), fit=_fit())
+    st = fuse_sea_state(None, g, p)
+    assert st is not None and st.sources == ("gps_velocity",)
+    assert st.hs_m == pytest.approx(2.4) and st.tp_s == pytest.approx(10.0)
+    assert st.dir_from_deg == pytest.approx(30.0)
+    # the fit's sigma and gps_sigma_rel in quadrature (no lags in this estimate)
+    assert st.sigma_hs_m == pytest.approx(math.hypot(0.05, 0.1 * 2.4), rel=1e-9)
+    assert st.gps_component == -1
+    # a rejected fit: eq. 9's component again
+    rej = fuse_sea_state(None, replace(g, fit=_fit(accepted=False)), p)
+    assert rej is not None and rej.tp_s == pytest.approx(8.0) and rej.gps_component == 0
+
+
+def test_an_ambiguous_fit_is_decided_by_the_motions_or_left_with_its_mirror() -> None:
+    g = replace(_gps((_component(),)), fit=_fit(dir_from_deg=210.0, ambiguous=True))
+    st = fuse_sea_state(_motion(dir_from_deg=35.0, n_windows=4), g)
+    assert st is not None and "direction_ambiguous" in st.resolved
+    assert "direction_ambiguous" not in st.flags and not st.alternatives
+    alone = fuse_sea_state(None, g)
+    assert alone is not None and "direction_ambiguous" in alone.flags
+    (alt,) = alone.alternatives
+    assert alt["kind"] == "180" and alt["dir_from_deg"] == pytest.approx(30.0)
+    # the amplitude of a sine of the fit's variance: Hs / (2 sqrt 2)
+    assert alt["amplitude_m"] == pytest.approx(2.4 / (2 * math.sqrt(2.0)))
