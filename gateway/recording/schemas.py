@@ -358,7 +358,10 @@ def _derived() -> dict[str, dict[str, Any]]:
                          **{k: n for k in ("hs_m", "tp_s", "rel_dir_deg", "dir_to_deg",
                                            "dir_from_deg", "spread_deg", "sigma_hs_m",
                                            "sigma_tp_s", "sigma_dir_deg", "mirror_nll")},
-                         "direction_basis": st}}}}}},
+                         "direction_basis": st}}},
+                 "alternatives": {"type": "array", "items": {
+                     "type": "object", "properties": {
+                         k: n for k in ("hs_m", "tp_s", "rel_dir_deg", "dir_from_deg", "nll")}}}}}},
             ("current_speed_m_s", "current_dir_to_deg", "hs_m", "components")),
         "gateway.WavesSeaState": _flat(
             "gateway.WavesSeaState",

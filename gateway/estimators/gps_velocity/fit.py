@@ -16,7 +16,7 @@ from gateway.angles import wrap180_scalar
 from gateway.constants import G_M_S2
 from gateway.estimators.gps_velocity.equations import response_complex
 from gateway.estimators.gps_velocity.params import GpsVelocityParams
-from gateway.estimators.gps_velocity.results import FittedSystem, SeaFit
+from gateway.estimators.gps_velocity.results import FitAlternative, FittedSystem, SeaFit
 from gateway.estimators.gps_velocity.spectra import window_enbw_bins, window_leakage
 
 __all__ = ["VelocityModel", "fit_sea"]
@@ -36,6 +36,11 @@ _GRID_SPREAD_DEG = (10.0, 30.0)
 _LOG_S0 = math.log(4.0)  # a wind sea's cos-2s exponent, where a start has none
 _SECOND_DIR_DEG = np.arange(-180.0, 180.0, 45.0)
 _SECOND_TP_S = (5.0, 8.0, 13.0)
+# another optimum is an alternative where its peak period or its direction (up to 180 deg)
+# differs by more than these; the figures' sigmas take in the largest differences
+_ALT_TP_REL = math.log(1.05)
+_ALT_DIR_DEG = 15.0
+_N_ALT = 3  # alternatives published, best first
 
 
 def _jonswap(w: FloatArray, wp: float) -> FloatArray:
@@ -314,7 +319,13 @@ def fit_sea(f_hz: FloatArray, c_uu: FloatArray, c_vv: FloatArray, c_uv: ComplexA
     opposite fit differently: where they fit alike (at rest, or beam seas) the vertical
     velocity's reading decides (``readings``), or the system is flagged ambiguous. Sigmas: the
     inverse Hessian of ``L`` (by differences of the gradient), times the window's equivalent
-    noise bandwidth in bins (the bins' correlation), by the delta method for ``Hs``. A noise
+    noise bandwidth in bins (the bins' correlation), by the delta method for ``Hs``. The
+    other starts' optima within ``fit_ambiguity_nll`` of the best (on the BIC's scale) whose
+    peak period (by 5 %) or direction (by 15 deg, up to 180) differs are the window's
+    alternatives: where a swell and a wind sea meet at one encounter frequency, one system
+    between them fits within a few units of the two, whichever is the truth. Each figure's
+    sigma then adds ``d / sqrt 2`` in quadrature, ``d`` its largest difference to one (the RMS
+    error of reporting one of two readings alike). A noise
     floor of ``4 sigma_U^2 / N`` (the velocity's white noise) and 1e-4 of each channel's largest
     bin keeps ``S_k`` invertible.
 
@@ -369,8 +380,10 @@ def fit_sea(f_hz: FloatArray, c_uu: FloatArray, c_vv: FloatArray, c_uv: ComplexA
                        math.log(min(max(t, 3.0), 25.0)), math.radians(b), _LOG_S0])
              for t, b, a, _ in readings[:2] if t > 0 and a > 0 and math.isfinite(b)]
     starts += comps[:1]
-    l1, x1 = min((_minimise(lik, x0) for x0 in starts), key=lambda t: t[0])
     n_bins = f_k.size
+    # every start's optimum: the runners-up are the alternatives the data leave
+    optima = [_minimise(lik, x0) for x0 in starts]
+    l1, x1 = min(optima, key=lambda t: t[0])
     best_l, best_x = l1, x1
     if p.fit_systems >= 2:
         cands = sorted(((lik.value(x), x) for b in np.radians(_SECOND_DIR_DEG)
@@ -386,7 +399,9 @@ def fit_sea(f_hz: FloatArray, c_uu: FloatArray, c_vv: FloatArray, c_uv: ComplexA
             starts2.append(alt2)
         if len(comps) == 2:
             starts2.append(np.concatenate(comps))
-        l2, x2 = min((_minimise(lik, x0) for x0 in starts2), key=lambda t: t[0])
+        two = [_minimise(lik, x0) for x0 in starts2]
+        optima += two
+        l2, x2 = min(two, key=lambda t: t[0])
         if 2.0 * l2 + 4.0 * math.log(n_bins) < 2.0 * l1:  # BIC: 4 more parameters
             best_l, best_x = l2, x2
     # each system's mirror image: the one that fits better, and by how much
@@ -413,11 +428,44 @@ def fit_sea(f_hz: FloatArray, c_uu: FloatArray, c_vv: FloatArray, c_uv: ComplexA
         if _distinct(best_x[4 * i + 2], math.radians(h[1]), 90.0):
             best_x = _mirror(best_x, i)
         bases.append("vertical_velocity")
-    return _result(lik, best_x, gaps, bases, heading_deg, p)
+    # the others on the BIC's scale (half of it: L + 2 m log n_bins, m systems)
+    pen = 2.0 * math.log(n_bins)
+    gap = [(lo + pen * (x.size // 4 - n_sys) - best_l, x) for lo, x in optima]
+    alts = [(g, x) for g, x in gap if g <= p.fit_ambiguity_nll]
+    return _result(lik, best_x, gaps, bases, heading_deg, p, alts)
+
+
+def _peak_system(m: VelocityModel, x: FloatArray) -> int:
+    """The system of ``x`` that holds the peak of the summed frequency spectrum."""
+    spec = [m._freq(math.exp(x[4 * i]), math.exp(x[4 * i + 1])) for i in range(x.size // 4)]
+    k_pk = int(np.argmax(np.sum(spec, axis=0)))
+    return int(np.argmax([s[k_pk] for s in spec]))
+
+
+def _alternative(m: VelocityModel, x: FloatArray, gap: float, heading_deg: float
+                 ) -> FitAlternative:
+    i = _peak_system(m, x)
+    rel = wrap180_scalar(math.degrees(x[4 * i + 2]))
+    hs = math.sqrt(float(np.sum(np.exp(2.0 * x[0::4]))))
+    return FitAlternative(hs_m=hs, tp_s=math.exp(x[4 * i + 1]), rel_dir_deg=rel,
+                          dir_from_deg=(rel + heading_deg + 180.0) % 360.0, nll=gap)
+
+
+def _axial_deg(a: float, b: float) -> float:
+    """The angle between two directions up to their 180-degree question (0-90 deg), which the
+    mirror fits and the vertical velocity settle."""
+    d = abs(wrap180_scalar(a - b))
+    return min(d, 180.0 - d)
+
+
+def _distinct_sea(a: FitAlternative, tp_s: float, rel_dir_deg: float) -> bool:
+    return (abs(math.log(a.tp_s / tp_s)) > _ALT_TP_REL
+            or _axial_deg(a.rel_dir_deg, rel_dir_deg) > _ALT_DIR_DEG)
 
 
 def _result(lik: _Likelihood, x: FloatArray, gaps: list[float], bases: list[str],
-            heading_deg: float, p: GpsVelocityParams) -> SeaFit:
+            heading_deg: float, p: GpsVelocityParams,
+            optima: Sequence[tuple[float, FloatArray]] = ()) -> SeaFit:
     n_sys = x.size // 4
     cov = _covariance(lik, x) * window_enbw_bins(p.window)
     systems = []
@@ -434,11 +482,7 @@ def _result(lik: _Likelihood, x: FloatArray, gaps: list[float], bases: list[str]
             sigma_hs_m=hs * math.sqrt(max(v[0], 0.0)), sigma_tp_s=tp * math.sqrt(max(v[1], 0.0)),
             sigma_dir_deg=math.degrees(math.sqrt(max(v[2], 0.0))), mirror_nll=gaps[i],
             direction_basis=bases[i]))
-    m = lik.m
-    spec = [m._freq(s.hs_m, s.tp_s) for s in systems]
-    total = np.sum(spec, axis=0)
-    k_pk = int(np.argmax(total))
-    main = int(np.argmax([s[k_pk] for s in spec]))
+    main = _peak_system(lik.m, x)
     hs = math.sqrt(sum(s.hs_m**2 for s in systems))
     # delta method: d Hs = sum_i (Hs_i^2 / Hs) d log Hs_i
     jac = np.zeros(x.size)
@@ -446,15 +490,29 @@ def _result(lik: _Likelihood, x: FloatArray, gaps: list[float], bases: list[str]
         jac[4 * i] = s.hs_m**2 / hs
     sigma_hs = math.sqrt(max(float(jac @ cov @ jac), 0.0))
     top = systems[main]
+    # another optimum within fit_ambiguity_nll fits as well as the model's errors allow: the
+    # figure is one of the two, and reporting one of two alike has the RMS error |d| / sqrt 2
+    alts: list[FitAlternative] = []
+    for a in sorted((_alternative(lik.m, y, g, heading_deg) for g, y in optima),
+                    key=lambda a: a.nll):
+        if all(_distinct_sea(a, b.tp_s, b.rel_dir_deg) for b in alts) \
+                and _distinct_sea(a, top.tp_s, top.rel_dir_deg):
+            alts.append(a)
+    d_hs = max((abs(a.hs_m - hs) for a in alts), default=0.0)
+    d_tp = max((abs(a.tp_s - top.tp_s) for a in alts), default=0.0)
+    d_dir = max((_axial_deg(a.rel_dir_deg, top.rel_dir_deg) for a in alts), default=0.0)
     misfit = lik.misfit(x)
     order = sorted(range(n_sys), key=lambda i: -systems[i].hs_m)
     return SeaFit(
-        hs_m=hs, sigma_hs_m=sigma_hs, tp_s=top.tp_s, sigma_tp_s=top.sigma_tp_s,
+        hs_m=hs, sigma_hs_m=math.hypot(sigma_hs, d_hs / math.sqrt(2.0)), tp_s=top.tp_s,
+        sigma_tp_s=math.hypot(top.sigma_tp_s, d_tp / math.sqrt(2.0)),
         wp_rad_s=2.0 * math.pi / top.tp_s, rel_dir_deg=top.rel_dir_deg, dir_to_deg=top.dir_to_deg,
-        dir_from_deg=top.dir_from_deg, sigma_dir_deg=top.sigma_dir_deg,
+        dir_from_deg=top.dir_from_deg,
+        sigma_dir_deg=math.hypot(top.sigma_dir_deg, d_dir / math.sqrt(2.0)),
         spread_deg=top.spread_deg, direction_ambiguous=top.direction_basis == "ambiguous",
         systems=tuple(systems[i] for i in order), misfit=misfit,
-        accepted=misfit <= p.fit_max_misfit, n_evaluations=lik.n_eval)
+        accepted=misfit <= p.fit_max_misfit, n_evaluations=lik.n_eval,
+        alternatives=tuple(alts[:_N_ALT]))
 
 
 def _covariance(lik: _Likelihood, x: FloatArray) -> FloatArray:

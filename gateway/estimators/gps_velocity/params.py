@@ -138,7 +138,9 @@ class GpsVelocityParams:
         A fitted system whose mirror image (the opposite direction) fits worse by less than
         this many log-likelihood units takes the direction the vertical velocity gave eq. 9's
         reading of its period, or is ambiguous without one; beyond it the encounter spectrum
-        decides (default 30: model errors alone make a few tens in beam seas).
+        decides (default 30: model errors alone make a few tens in beam seas). Another optimum
+        within this of the best, with a peak period or a direction of its own, is published as
+        an alternative and widens the fit's sigmas.
     fit_max_misfit : float
         The fit counts (its figures replace eq. 9's in the sea state) while its deviance per bin
         is at most this (0.85 is a correct model's mean at 6 degrees of freedom; a long-crested

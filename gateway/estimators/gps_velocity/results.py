@@ -181,6 +181,26 @@ class FittedSystem:
 
 
 @dataclass(frozen=True)
+class FitAlternative:
+    """Another optimum of a :class:`SeaFit`'s likelihood, within ``fit_ambiguity_nll`` of the
+    best (on the Bayesian information criterion's scale, ``nll`` worse) and with a peak period
+    (by more than 5 %) or a direction (by more than 15 deg, up to 180) of its own: a sea the
+    window's data tell from the published one no better than the model's errors allow (a
+    swell and a wind sea met at one encounter frequency, read as one system or as two).
+    ``hs_m`` of all its systems; ``tp_s``, ``rel_dir_deg`` and ``dir_from_deg`` of the system
+    holding its peak."""
+
+    hs_m: float
+    tp_s: float
+    rel_dir_deg: float
+    dir_from_deg: float
+    nll: float
+
+    def to_message(self) -> dict[str, Any]:
+        return {k: _num(v) for k, v in self.__dict__.items()}
+
+
+@dataclass(frozen=True)
 class SeaFit:
     """The fitted sea of one window (:func:`fit_sea`).
 
@@ -188,13 +208,16 @@ class SeaFit:
     ----------
     hs_m, sigma_hs_m : float
         ``4 sqrt(m0)`` of the fitted spectrum (every system, the whole frequency range) and its
-        standard deviation (the likelihood's curvature, widened for the bins' correlation: the
-        sampling part only; the model's own error is not in it, the sea state adds
-        ``gps_sigma_rel``).
+        standard deviation: the likelihood's curvature, widened for the bins' correlation (the
+        sampling part), and in quadrature ``d / sqrt(2)`` for the largest difference ``d`` to an
+        alternative (``alternatives``: the RMS error of reporting one of two optima alike). The
+        model's own error is not in it; the sea state adds ``gps_sigma_rel``.
     tp_s, sigma_tp_s, wp_rad_s : float
-        The peak of the summed frequency spectrum and its system's period sigma.
+        The peak of the summed frequency spectrum and its system's period sigma (with the
+        alternatives', as ``sigma_hs_m``).
     rel_dir_deg, dir_to_deg, dir_from_deg, sigma_dir_deg : float
-        The mean direction of the system that holds the peak.
+        The mean direction of the system that holds the peak (its sigma with the alternatives'
+        differences up to 180 deg, which ``direction_basis`` settles).
     spread_deg : float
         Its spread (standard deviation of the directions).
     direction_ambiguous : bool
@@ -210,6 +233,9 @@ class SeaFit:
         them); otherwise eq. 9's, and the fit is shown for what it is.
     n_evaluations : int
         Likelihood evaluations spent.
+    alternatives : tuple of FitAlternative
+        The other optima the data leave (at most three, the best first); empty where the
+        published sea is the only one.
     """
 
     hs_m: float
@@ -227,11 +253,14 @@ class SeaFit:
     misfit: float
     accepted: bool
     n_evaluations: int
+    alternatives: tuple[FitAlternative, ...] = ()
 
     def to_message(self) -> dict[str, Any]:
         out: dict[str, Any] = {k: (_num(v) if isinstance(v, float) else v)
-                               for k, v in self.__dict__.items() if k != "systems"}
+                               for k, v in self.__dict__.items()
+                               if k not in ("systems", "alternatives")}
         out["systems"] = [s.to_message() for s in self.systems]
+        out["alternatives"] = [a.to_message() for a in self.alternatives]
         return out
 
 

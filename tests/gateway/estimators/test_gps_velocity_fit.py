@@ -160,6 +160,40 @@ def test_a_swell_and_a_wind_sea_met_at_one_encounter_frequency_are_two_systems()
     assert all(len(r.systems) == 1 for r in one)
 
 
+def test_a_sea_read_two_ways_publishes_the_other_reading_and_its_sigmas_take_it_in() -> None:
+    # the bench's worst case: at 10 kn a beam swell of 12 s and a following-quartering wind sea
+    # of 6.5 s, both met at about 12 s; one system of 9-10 s fits the windows almost as well
+    swell = (2.5, 12.0, math.radians(-90.0), 0.35)
+    wind = (1.5, 6.5, math.radians(-20.0), 0.6)
+    m = VelocityModel(F_HZ, 5.14, 0.0, P)
+    rng = np.random.default_rng(1)
+    n_alt = 0
+    for _ in range(6):
+        r = _fit(_draw(m, [swell, wind], rng), 5.14)
+        readings = [(r.tp_s, r.rel_dir_deg)] + [(a.tp_s, a.rel_dir_deg) for a in r.alternatives]
+        # the swell is the published reading or one of the others
+        assert any(abs(tp / 12.0 - 1.0) <= 0.1 and min(_circ(d, -90.0), _circ(d, 90.0)) <= 20.0
+                   for tp, d in readings), readings
+        n_alt += bool(r.alternatives)
+        for a in r.alternatives:
+            assert 0.0 <= a.nll <= P.fit_ambiguity_nll
+            # the sigmas cover the RMS error of reporting one of two readings alike
+            assert r.sigma_tp_s >= abs(a.tp_s - r.tp_s) / math.sqrt(2.0) - 1e-9
+            assert r.sigma_hs_m >= abs(a.hs_m - r.hs_m) / math.sqrt(2.0) - 1e-9
+        assert len(r.alternatives) <= 3
+        assert len(r.to_message()["alternatives"]) == len(r.alternatives)
+    assert n_alt >= 4
+
+
+def test_a_single_sea_has_no_alternative_reading() -> None:
+    m = VelocityModel(F_HZ, 5.0, 0.0, P)
+    rng = np.random.default_rng(5)
+    fits = [_fit(_draw(m, [(3.0, 10.0, math.radians(150.0), 0.45)], rng), 5.0)
+            for _ in range(4)]
+    assert sum(bool(r.alternatives) for r in fits) <= 1
+    assert all(r.sigma_tp_s < 1.0 for r in fits if not r.alternatives)
+
+
 def test_one_system_is_not_split_in_two() -> None:
     m = VelocityModel(F_HZ, 5.0, 0.0, P)
     rng = np.random.default_rng(11)
