@@ -59,6 +59,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from gateway.estimators.gps_velocity.results import accepted_fit  # noqa: E402
 from gateway.recording import iter_messages  # noqa: E402
 
 KN = 1852.0 / 3600.0
@@ -179,8 +180,8 @@ def _estimate_fields(topic: str, m: dict[str, Any],
         return float(x) if isinstance(x, int | float) else nan
 
     if topic == "/waves/gps_velocity":
-        fit = m.get("fit")
-        if fit and fit.get("accepted") and not eq9:
+        fit = accepted_fit(m)
+        if fit is not None and not eq9:
             return (f(fit.get("hs_m")), f(fit.get("tp_s")), f(fit.get("dir_from_deg")),
                     f(fit.get("sigma_hs_m")))
         comps = m.get("components") or []

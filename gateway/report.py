@@ -36,6 +36,7 @@ from typing import Any
 import numpy as np
 
 from gateway.errors import GatewayError
+from gateway.estimators.gps_velocity.results import accepted_fit
 from gateway.outpath import UsageError, check_output
 from gateway.recording import iter_messages
 
@@ -155,9 +156,9 @@ def _read(paths: Sequence[PathLike], num: _Values, damaged: list[str]
                 good = [c for c in comps if isinstance(c, dict)
                         and math.isfinite(num(c.get("amplitude_m"), "amplitude_m"))]
                 big = max(good, key=lambda c: _num(c.get("amplitude_m"))) if good else None
-            fit = msg.get("fit")
+            fit = accepted_fit(msg)
             gps.t.append(t)
-            if isinstance(fit, dict) and fit.get("accepted") is True:
+            if fit is not None:
                 # under way: the directional fit the sea state takes
                 gps.hs.append(num(fit.get("hs_m"), "hs_m"))
                 gps.tp.append(num(fit.get("tp_s"), "tp_s"))

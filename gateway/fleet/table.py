@@ -27,6 +27,7 @@ from typing import Any
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from gateway.estimators.gps_velocity.results import accepted_fit
 from gateway.samples import Record
 
 #: Rows buffered before a row group is written.
@@ -97,8 +98,8 @@ def estimate_row(vessel: str, span_id: str, rec: Record) -> dict[str, Any] | Non
         row[k] = _num(m.get(k))
     steady = m.get("steady")
     row["steady"] = steady if isinstance(steady, bool) else None
-    fit = m.get("fit") if source == "gps_velocity" else None
-    if isinstance(fit, dict) and fit.get("accepted") is True:
+    fit = accepted_fit(m) if source == "gps_velocity" else None
+    if fit is not None:
         # the figures the sea state used: the directional fit's, with its sigmas
         for k in _FLOATS:
             row[k] = _num(fit.get(k))

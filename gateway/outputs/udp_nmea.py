@@ -27,6 +27,7 @@ import socket
 from collections.abc import Mapping, Sequence
 
 from drivers.nmea0183.framer import xor_checksum
+from gateway.estimators.gps_velocity.results import accepted_fit
 from gateway.samples import Record
 
 log = logging.getLogger(__name__)
@@ -51,8 +52,8 @@ def sentences_for(r: Record) -> list[str]:
     m = r.message
     if r.topic in _WAVE_SOURCES:
         src = _WAVE_SOURCES[r.topic]
-        fit = m.get("fit") if src == "G" else None
-        if isinstance(fit, Mapping) and fit.get("accepted") is True:
+        fit = accepted_fit(m) if src == "G" else None
+        if fit is not None:
             # the GPS-velocity estimate's accepted directional fit: the figures the sea state
             # takes from it (else its Hs alone: eq. 9's components carry the rest)
             m = {**fit, "steady": m.get("steady", True), "current_speed_m_s":

@@ -5,6 +5,7 @@ directional fit's :class:`SeaFit` of :class:`FittedSystem`."""
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -366,3 +367,10 @@ class GpsWaveEstimate:
             "fit": self.fit.to_message() if self.fit is not None else None,
         }
 
+
+def accepted_fit(message: Mapping[str, Any]) -> Mapping[str, Any] | None:
+    """The accepted directional fit of a ``/waves/gps_velocity`` message (``fit`` with
+    ``accepted`` true: the figures the sea state takes instead of eq. 9's components), else
+    None (at rest, turning, rejected, or a message from before the fit)."""
+    fit = message.get("fit")
+    return fit if isinstance(fit, Mapping) and fit.get("accepted") is True else None

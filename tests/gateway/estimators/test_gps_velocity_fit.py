@@ -311,3 +311,13 @@ def test_the_estimator_fits_under_way_and_not_at_rest() -> None:
     t, u, v, h, _ = _transit(5.0, 160.0)
     off = estimate_gps_velocity(t, u, v, h, params=p.with_(fit_systems=0))
     assert off.fit is None
+
+
+def test_the_accepted_fit_of_a_message_is_the_one_its_consumers_read() -> None:
+    from gateway.estimators.gps_velocity.results import accepted_fit
+
+    fit = {"hs_m": 2.0, "tp_s": 9.0, "accepted": True}
+    assert accepted_fit({"fit": fit}) is fit
+    for m in ({"fit": {**fit, "accepted": False}}, {"fit": None}, {}, {"fit": [1, 2]},
+              {"fit": {**fit, "accepted": "yes"}}):  # a hostile file's junk is no fit
+        assert accepted_fit(m) is None
