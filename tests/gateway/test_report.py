@@ -78,3 +78,22 @@ def test_report_without_matplotlib_says_how_to_install(tmp_path: Path,
         monkeypatch.setitem(sys.modules, name, None)
     with pytest.raises(ReportError, match=r"ship-sensor-gateway\[report\]"):
         make_report(tmp_path / "missing.mcap", tmp_path / "x.png")
+
+
+def test_the_gps_series_is_the_accepted_fit_where_there_is_one(tmp_path: Path) -> None:
+    from gateway.report import _read, _Values
+
+    comps = [{"period_s": 8.0, "amplitude_m": 0.9, "rel_dir_deg": 30.0}]
+    fit = {"hs_m": 3.1, "tp_s": 11.5, "rel_dir_deg": -90.0, "accepted": True}
+    msgs = [{"hs_m": 2.5, "components": comps, "fit": fit},
+            {"hs_m": 2.5, "components": comps, "fit": {**fit, "accepted": False}},
+            {"hs_m": 2.5, "components": comps, "fit": None}]
+    rec = Recorder(tmp_path / "rec", utc_now_ns=lambda: T0)
+    rec.start()
+    rec.submit([Record("/waves/gps_velocity", "gateway.WavesGpsVelocity", T0 + i * 10**9,
+                       T0 + i * 10**9, m) for i, m in enumerate(msgs)])
+    rec.close()
+    _, gps, _, _, _ = _read(rec.stats.files_written, _Values(), [])
+    assert gps.hs == [3.1, 2.5, 2.5]
+    assert gps.tp == [11.5, 8.0, 8.0]
+    assert gps.rel == [-90.0, 30.0, 30.0]
