@@ -250,9 +250,11 @@ def _row(label: str, rows: list[dict[str, Any]]) -> str:
 
 def _fused_check(res: dict[str, list[dict[str, Any]]]) -> str:
     """The fused sea state against its sources where both are scored: within the better one's
-    |Hs error| plus its own sigma, and strictly better than both."""
+    |Hs error| plus its own sigma, strictly better than both, and the three median errors on
+    the windows where both count."""
     by_t = {src: {r["t_end_ns"]: r for r in res.get(src, [])} for src in SOURCES}
     n = ok = both = n_both = 0
+    med: dict[str, list[float]] = {"sea_state": [], "motion_rao": [], "gps_velocity": []}
     for t_end, f in by_t["sea_state"].items():
         others = [abs(by_t[s][t_end]["hs_err"]) for s in ("motion_rao", "gps_velocity")
                   if t_end in by_t[s] and math.isfinite(by_t[s][t_end]["hs_err"])]
@@ -264,9 +266,15 @@ def _fused_check(res: dict[str, list[dict[str, Any]]]) -> str:
         if len(others) == 2:
             n_both += 1
             both += abs(f["hs_err"]) < min(others)
+            med["sea_state"].append(abs(f["hs_err"]))
+            for s in ("motion_rao", "gps_velocity"):
+                med[s].append(abs(by_t[s][t_end]["hs_err"]))
     if not n:
         return "fused<=best+sigma: no sea state"
-    return f"fused<=best+sigma {ok}/{n}; fused better than both {both}/{n_both}"
+    # the same windows: is the fused Hs better than each source's, in the median?
+    mds = " / ".join(f"{100 * float(np.median(med[s])):.1f}" if med[s] else "-" for s in med)
+    return (f"fused<=best+sigma {ok}/{n}; fused better than both {both}/{n_both}; "
+            f"|Hs error| median where both count, fused / motion / gps: {mds} %")
 
 
 def _seeds(text: str) -> list[int]:
