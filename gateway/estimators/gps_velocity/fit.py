@@ -430,8 +430,8 @@ def fit_sea(f_hz: FloatArray, c_uu: FloatArray, c_vv: FloatArray, c_uv: ComplexA
         bases.append("vertical_velocity")
     # the others on the BIC's scale (half of it: L + 2 m log n_bins, m systems)
     pen = 2.0 * math.log(n_bins)
-    gap = [(lo + pen * (x.size // 4 - n_sys) - best_l, x) for lo, x in optima]
-    alts = [(g, x) for g, x in gap if g <= p.fit_ambiguity_nll]
+    worse = [(lo + pen * (x.size // 4 - n_sys) - best_l, x) for lo, x in optima]
+    alts = [(w, x) for w, x in worse if w <= p.fit_ambiguity_nll]
     return _result(lik, best_x, gaps, bases, heading_deg, p, alts)
 
 

@@ -189,7 +189,7 @@ class FitAlternative:
     window's data tell from the published one no better than the model's errors allow (a
     swell and a wind sea met at one encounter frequency, read as one system or as two).
     ``hs_m`` of all its systems; ``tp_s``, ``rel_dir_deg`` and ``dir_from_deg`` of the system
-    holding its peak."""
+    holding its peak, its direction as fitted (its 180-degree question is not settled)."""
 
     hs_m: float
     tp_s: float
