@@ -1,14 +1,16 @@
 """A small Python API for analysis in notebooks: recordings as numpy arrays or message iterators.
 
->>> from gateway.api import open_recording
->>> rec = open_recording("recordings/gateway_20261213T120000Z.mcap")   # doctest: +SKIP
->>> rec.topics()                                  # {'/raw/gyro': 36000, '/gyro/heading': ...}
->>> h = rec.arrays("/gyro/heading")               # {'log_time_ns': int64[], 'heading_deg': ...}
->>> for m in rec.messages("/gps/velocity"): ...   # DecodedMessage objects
->>> rec.problems()                                # [] or what was skipped in damaged files
->>> w = rec.waves()       # the three /waves/ topics side by side, each as columns
->>> s = rec.sea_state()   # the fused sea state with its weights as columns (w_hs_motion_rao, ...)
->>> t = open_fleet_table("reprocessed/")   # doctest: +SKIP  (gateway reprocess: a pyarrow Table)
+Example::
+
+    from gateway.api import open_recording, open_fleet_table
+    rec = open_recording("recordings/gateway_20261213T120000Z.mcap")
+    rec.topics()                                  # {'/raw/gyro': 36000, '/gyro/heading': ...}
+    h = rec.arrays("/gyro/heading")               # {'log_time_ns': int64[], 'heading_deg': ...}
+    for m in rec.messages("/gps/velocity"): ...   # DecodedMessage objects
+    rec.problems()                                # [] or what was skipped in damaged files
+    w = rec.waves()       # the three /waves/ topics side by side, each as columns
+    s = rec.sea_state()   # the fused sea state with its weights as columns (w_hs_motion_rao, ...)
+    t = open_fleet_table("reprocessed/")          # gateway reprocess: a pyarrow Table
 
 A decoded topic that is not in the files (a recording made with ``record`` of raw topics only, or
 an imported log) is decoded from ``/raw/<sensor>`` on the fly with the very pipelines replay uses,
