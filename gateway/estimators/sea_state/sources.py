@@ -300,7 +300,9 @@ def gps_figures(g: GpsWaveEstimate, reading: GpsReading | None,
     direction is the principal axis of the wave-velocity covariance; the sampling variance of
     a principal-axis angle (Anderson 1963) is ``l1 l2 / (n (l1 - l2)^2)`` for ``n`` complex
     samples ``n = nu / 2``; with the polarisation ``P = (l1 - l2) / (l1 + l2)``,
-    ``sigma_dir = sqrt((1 - P^2) / (2 P^2 nu))``.
+    ``sigma_dir = sqrt((1 - P^2) / (2 P^2 nu))``. An ambiguity the motion-RAO estimate left open
+    (the reading's alternatives: another root of eq. 6, the other direction) adds ``d / sqrt 2``
+    in quadrature to sigma_Hs and sigma_wp, ``d`` the largest difference to an alternative's.
 
     References
     ----------
@@ -344,6 +346,10 @@ def gps_figures(g: GpsWaveEstimate, reading: GpsReading | None,
         sigma_dir = math.degrees(math.sqrt((1.0 - pol * pol) / (2.0 * pol * pol * nu))) \
             if math.isfinite(nu) and nu > 0 and math.isfinite(pol) else p.dir_sigma_max_deg
         dir_amb = reading.direction_ambiguous
+    if reading is not None and reading.alternatives and m0 > 0:
+        d_hs, d_wp = _open_ambiguity(reading, m0, hs, wp)
+        sigma_hs = math.hypot(sigma_hs, d_hs / math.sqrt(2.0))
+        sigma_wp = math.hypot(sigma_wp, d_wp / math.sqrt(2.0))
     return SourceFigures(
         source="gps_velocity",
         hs_m=hs,
@@ -358,6 +364,22 @@ def gps_figures(g: GpsWaveEstimate, reading: GpsReading | None,
         window_start_ns=int(g.window_start_ns),
         window_end_ns=int(g.window_end_ns),
     )
+
+
+def _open_ambiguity(reading: GpsReading, m0: float, hs: float, wp: float
+                    ) -> tuple[float, float]:
+    """The largest differences in Hs and in wp between the reading and each alternative it was
+    left with (an ambiguity the motion-RAO estimate did not decide): reporting one of two
+    readings has the RMS error ``d / sqrt 2``, the rule of the fit's alternatives."""
+    d_hs = d_wp = 0.0
+    for a in reading.alternatives:
+        amp, t = a.get("amplitude_m"), a.get("period_s")
+        if isinstance(amp, float) and math.isfinite(amp):
+            m0_a = m0 + (amp * amp - reading.amplitude_m * reading.amplitude_m) / 2.0
+            d_hs = max(d_hs, abs(4.0 * math.sqrt(max(m0_a, 0.0)) - hs))
+        if isinstance(t, float) and t > 0 and math.isfinite(wp):
+            d_wp = max(d_wp, abs(2.0 * math.pi / t - wp))
+    return d_hs, d_wp
 
 
 def fit_figures(g: GpsWaveEstimate, motion: SourceFigures | None,

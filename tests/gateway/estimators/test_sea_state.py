@@ -210,6 +210,29 @@ def test_a_following_sea_branch_is_resolved_by_the_motion_rao_period() -> None:
     assert [a["kind"] for a in left.alternatives] == ["branch"]
 
 
+def test_an_ambiguity_left_open_widens_the_gps_sigmas_by_the_alternatives_difference() -> None:
+    p = SeaStateParams()
+    alt = Alternative("branch", "high", 6.0, 0.5, rel_dir_deg=10.0, dir_from_deg=190.0)
+    g = _gps((_component(period_s=14.0, amplitude_m=1.0, dir_from_deg=190.0, following=True,
+                         alternatives=(alt,)),))
+    closed = _gps((_component(period_s=14.0, amplitude_m=1.0, dir_from_deg=190.0),))
+    f0 = gps_figures(closed, resolve_gps(closed, None, p), p)
+    r = resolve_gps(g, None, p)  # no motion-RAO estimate: the branch stays open
+    assert r is not None and r.following_sea_ambiguous and r.alternatives
+    f = gps_figures(g, r, p)
+    assert f.hs_m == pytest.approx(f0.hs_m) and f.wp_rad_s == pytest.approx(f0.wp_rad_s)
+    # reporting one of two readings: the RMS error is the difference over sqrt 2
+    d_hs = 4 * math.sqrt(0.5) - 4 * math.sqrt(0.5**2 / 2)
+    d_wp = 2 * math.pi / 6.0 - 2 * math.pi / 14.0
+    assert f.sigma_hs_m == pytest.approx(math.hypot(f0.sigma_hs_m, d_hs / math.sqrt(2)))
+    assert f.sigma_wp_rad_s == pytest.approx(math.hypot(f0.sigma_wp_rad_s, d_wp / math.sqrt(2)))
+    # once the motion-RAO period decides the branch, nothing is left open: no widening
+    m = _motion(tp_s=13.5, dir_from_deg=185.0, n_windows=4)
+    decided = resolve_gps(g, motion_figures(m, p), p)
+    assert decided is not None and not decided.alternatives
+    assert gps_figures(g, decided, p).sigma_hs_m == pytest.approx(f0.sigma_hs_m)
+
+
 def test_two_wave_systems_are_not_averaged_into_a_period_between_them() -> None:
     p = SeaStateParams()
     m = _motion(tp_s=11.0, dir_from_deg=20.0, n_windows=8)
