@@ -32,7 +32,8 @@ Scores
     |direction error| p90 (deg), windows scored. Only windows inside a leg (not reaching back
     into the turn before it) that the estimator calls steady are scored. ``fused<=best+sigma``:
     the share of windows where the sea state's |Hs error| is at most the better source's plus
-    its own ``sigma_hs_m``.
+    its own ``sigma_hs_m``. ``Hs sigmas in the fusion``: each source's Hs error in units of the
+    sigma the sea state weighs it by (RMS, and the share within one sigma).
 
 Seeds: the scenarios' sea phases are drawn from ``--seeds`` (default 201-202), not used for any
 tuning of the estimators.
@@ -222,6 +223,8 @@ def score(sim: Path, rep: Path, betas: tuple[float, ...],
             continue
         hs_true = 4.0 * float(np.std(e[i:j]))
         name = m.topic.rsplit("/", 1)[1]
+        if name == "sea_state":
+            _add_inputs(out, msg, hs_true, betas[leg], b)
         for label, eq9 in ((name, False),) + ((("gps_eq9", True),) if name == "gps_velocity"
                                               else ()):
             hs, tp, dfrom, sig = _estimate_fields(m.topic, msg, eq9)
@@ -230,6 +233,33 @@ def score(sim: Path, rep: Path, betas: tuple[float, ...],
                 "tp_err": (tp - dom["tp_s"]) / dom["tp_s"],
                 "dir_err": _circ(dfrom, dom["dir_from_deg"]), "sigma_hs_rel": sig / hs_true})
     return out
+
+
+def _add_inputs(out: dict[str, list[dict[str, Any]]], msg: dict[str, Any], hs_true: float,
+                beta: float, t_end_ns: int) -> None:
+    """Each source's Hs and sigma as the sea state took them in (``inputs``): the sigmas the
+    fusion weighs them by, scored against the fused window's truth."""
+    inputs = msg.get("inputs")
+    for src, x in (inputs.items() if isinstance(inputs, dict) else ()):
+        if not isinstance(x, dict):
+            continue
+        hs, sig = x.get("hs_m"), x.get("sigma_hs_m")
+        if isinstance(hs, float) and isinstance(sig, float) and sig > 0 and math.isfinite(hs):
+            out[f"input_{src}"].append({"beta": beta, "t_end_ns": t_end_ns,
+                                        "z": (hs - hs_true) / sig})
+
+
+def _calibration(res: dict[str, list[dict[str, Any]]]) -> str:
+    """How well each source's Hs sigma, as the fusion weighs it, describes its error: the RMS of
+    ``(Hs - truth) / sigma`` (1 for a sigma that is right on average; below 1 the source is
+    better than it says) and the share within one sigma (68 % for a Gaussian error)."""
+    parts = []
+    for src in ("motion_rao", "gps_velocity"):
+        z = np.array([r["z"] for r in res.get(f"input_{src}", [])])
+        if z.size:
+            parts.append(f"{src} ({z.size}) z RMS {float(np.sqrt(np.mean(z * z))):.2f}, within "
+                         f"1 sigma {100 * float(np.mean(np.abs(z) <= 1.0)):.0f} %")
+    return "Hs sigmas in the fusion: " + ("; ".join(parts) or "none")
 
 
 def _pct(x: list[float], q: float) -> float:
@@ -328,6 +358,7 @@ def main(argv: list[str] | None = None) -> int:
                 print(_row(f"{src} all", rows) + (" (none)" if not rows else ""))
                 print(_row(f"{src} following", [r for r in rows if abs(r["beta"]) < 90.0]))
             print(_fused_check(res))
+            print(_calibration(res))
     finally:
         if a.keep is None:
             shutil.rmtree(work, ignore_errors=True)
