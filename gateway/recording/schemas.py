@@ -320,6 +320,7 @@ def _derived() -> dict[str, dict[str, Any]]:
                "spectrum_m2_s": {"type": "array", "items": n},
                "window_start_ns": {"type": "integer"}, "window_end_ns": {"type": "integer"},
                "steady": b, "method": st, "n_windows": {"type": "integer"},
+               "extrapolated_fraction": n,
                # under way only (motion_rao.underway)
                "speed_m_s": n, "rao_speed_m_s": n,
                "speed_source": {"type": "string",

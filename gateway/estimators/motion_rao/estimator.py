@@ -518,7 +518,7 @@ class MotionRaoEstimator:
         heading = self._seg_heading() if cur is not None else self._last_heading
         beta = wrap180_scalar(fit.theta - heading)
         return self._make(beta, heading, fit.spectrum, fit.hs, fit.wp, total.start_ns, t_now,
-                          steady, fit.misfit, fit.confidence, round(total.k))
+                          steady, fit.misfit, fit.confidence, round(total.k), fit.extrapolated)
 
     def _check_change(self) -> bool:
         """Test the most recent records (the last ``n_avg * 2**j`` segments) against all the
@@ -587,7 +587,7 @@ class MotionRaoEstimator:
 
     def _make(self, beta: float, heading: float, spec: FloatArray, hs: float, wp: float,
               start_ns: int, end_ns: int, steady: bool, misfit: float, confidence: float,
-              n_windows: int) -> WaveEstimate:
+              n_windows: int, extrapolated: float = math.nan) -> WaveEstimate:
         dir_to = (beta + heading) % 360.0
         p = self.params
         speed, source = math.nan, ""
@@ -615,4 +615,5 @@ class MotionRaoEstimator:
             speed_m_s=speed,
             speed_source=source,
             rao_speed_m_s=float(self.rao.speed_m_s),
+            extrapolated_fraction=extrapolated,
         )

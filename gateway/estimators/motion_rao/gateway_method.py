@@ -82,6 +82,7 @@ class Fit:
     hs: float
     wp: float
     m0: float
+    extrapolated: float  # the share of m0 not inverted from data (finish_spectrum)
 
 
 class GatewaySolver:
@@ -184,9 +185,9 @@ class GatewaySolver:
         valid &= ha >= p.rao_rel_floor**4 * st.ha.max(axis=0)
         with np.errstate(divide="ignore", invalid="ignore"):
             s = np.where(valid, hb / np.where(ha > 0, ha, 1.0), 0.0)
-        spec, hs, wp = finish_spectrum(welch.omega, np.maximum(s, 0.0), valid, dw,
-                                        p.tail_exponent, p.peak)
-        return Fit(theta, misfit, confidence, spec, hs, wp, (hs / 4.0) ** 2)
+        spec, hs, wp, extra = finish_spectrum(welch.omega, np.maximum(s, 0.0), valid, dw,
+                                               p.tail_exponent, p.peak)
+        return Fit(theta, misfit, confidence, spec, hs, wp, (hs / 4.0) ** 2, extra)
 
     def _local_direction(self, st: Stats, k: int, ha: FloatArray, hb: FloatArray
                          ) -> tuple[FloatArray, FloatArray]:

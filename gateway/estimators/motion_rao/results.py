@@ -65,6 +65,11 @@ class WaveEstimate:
     flags : tuple of str
         ``'speed_over_ground'``, ``'rao_speed_mismatch'`` (a one-speed table further than
         ``speed_tol_m_s`` from ``speed_m_s``).
+    extrapolated_fraction : float
+        The share of m0 the motions did not give: the spectrum's tail above the last inverted
+        frequency (where the RAOs are too small), the bins filled between inverted ones, the
+        tail beyond the band (NaN, null in the message: the paper's method, which has none). The
+        sea state's sigma counts it (``unseen_sigma_rel``).
     """
 
     hs_m: float
@@ -89,6 +94,7 @@ class WaveEstimate:
     alternatives: tuple[dict[str, Any], ...] = ()
     rao_speed_m_s: float = math.nan
     flags: tuple[str, ...] = ()
+    extrapolated_fraction: float = math.nan
 
     def to_message(self) -> dict[str, Any]:
         """The JSON-ready ``/waves/motion_rao`` message (non-finite numbers become null)."""
@@ -113,6 +119,7 @@ class WaveEstimate:
             "misfit": num(self.misfit),
             "confidence": num(self.confidence),
             "n_windows": int(self.n_windows),
+            "extrapolated_fraction": num(self.extrapolated_fraction),
         }
         if self.speed_source:  # only with ``underway``: today's messages stay byte-identical
             msg["speed_m_s"] = num(self.speed_m_s)

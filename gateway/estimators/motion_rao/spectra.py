@@ -187,11 +187,14 @@ def finish_spectrum(
     d_omega: float,
     tail_exponent: float | None,
     peak: str,
-) -> tuple[FloatArray, float, float]:
-    """Fill bins that were not inverted, add the tail, return (spectrum, Hs, wp)."""
+) -> tuple[FloatArray, float, float, float]:
+    """Fill bins that were not inverted, add the tail, return (spectrum, Hs, wp, extrapolated):
+    ``extrapolated`` is the share of m0 the data did not give, the bins not inverted (filled
+    between inverted ones, or the tail above the first one past the peak) and the tail beyond
+    the band."""
     n = omega.size
     if not np.any(valid):
-        return np.zeros(n), math.nan, math.nan
+        return np.zeros(n), math.nan, math.nan, math.nan
     sv = np.where(valid, s, -np.inf)
     ip = int(np.argmax(sv))
     above = np.flatnonzero(~valid[ip:])
@@ -211,5 +214,9 @@ def finish_spectrum(
         tail_m0 = c * edge ** (1.0 - p) / (p - 1.0)  # int_edge^inf c w^-p dw
     out = np.maximum(out, 0.0)
     m0 = float(np.sum(out)) * d_omega + tail_m0  # eq. 14a
-    return out, 4.0 * math.sqrt(max(m0, 0.0)), _peak(omega, out, ip, peak, d_omega)
+    seen = np.zeros(n, dtype=bool)
+    seen[:ic] = valid[:ic]
+    m0_x = float(np.sum(out[~seen])) * d_omega + tail_m0
+    return (out, 4.0 * math.sqrt(max(m0, 0.0)), _peak(omega, out, ip, peak, d_omega),
+            m0_x / m0 if m0 > 0 else math.nan)
 

@@ -83,6 +83,8 @@ class UnderwayEstimate:
     ambiguous : bool
         ``alternatives`` is not empty: the data do not decide between the answers.
     alternatives : tuple of Alternative
+    extrapolated_fraction : float
+        The share of m0 in the tail above the last observed node and beyond the grid.
     """
 
     hs_m: float
@@ -101,6 +103,7 @@ class UnderwayEstimate:
     confidence: float
     ambiguous: bool
     alternatives: tuple[Alternative, ...]
+    extrapolated_fraction: float = math.nan
 
     def to_message(self) -> dict[str, Any]:
         """The fields of ``/waves/motion_rao`` this estimate has (the online estimator adds the
@@ -137,13 +140,14 @@ class _Fit:
 
 
 def _finish(omega: FloatArray, sol: FloatArray, obs: NDArray[np.bool_], trap_w: FloatArray,
-            tail_exponent: float | None) -> tuple[FloatArray, float, float]:
-    """The spectrum with its tail above the last observed node, Hs and wp."""
+            tail_exponent: float | None) -> tuple[FloatArray, float, float, float]:
+    """The spectrum with its tail above the last observed node, Hs, wp and the share of m0 in
+    the tail (above the last observed node and beyond the grid)."""
     s = np.where(obs, sol, 0.0)
     seen = np.flatnonzero(obs)
     tail_m0 = 0.0
+    last = int(seen[-1]) if seen.size else s.size - 1
     if tail_exponent is not None and seen.size and s[seen].max() > 0:
-        last = int(seen[-1])
         ip = int(np.argmax(s))
         # the mean of S w^n over the observed nodes above the peak: one node's scatter (NNLS
         # puts the energy of neighbouring nodes on one) would otherwise set the whole tail
@@ -154,7 +158,8 @@ def _finish(omega: FloatArray, sol: FloatArray, obs: NDArray[np.bool_], trap_w: 
         tail_m0 = cst * float(omega[-1]) ** (1.0 - tail_exponent) / (tail_exponent - 1.0)
     m0 = float(np.sum(s * trap_w)) + tail_m0
     if not m0 > 0:
-        return s, math.nan, math.nan
+        return s, math.nan, math.nan, math.nan
+    extra = (float(np.sum(s[last + 1:] * trap_w[last + 1:])) + tail_m0) / m0
     ip = int(np.argmax(s))
     wp = float(omega[ip])
     if 0 < ip < s.size - 1:  # the vertex of the parabola through the three nodes
@@ -162,7 +167,7 @@ def _finish(omega: FloatArray, sol: FloatArray, obs: NDArray[np.bool_], trap_w: 
         a2, a1, _a0 = np.polyfit(x, y, 2)
         if a2 < 0:
             wp = float(np.clip(-a1 / (2.0 * a2), x[0], x[2]))
-    return s, 4.0 * math.sqrt(m0), wp
+    return s, 4.0 * math.sqrt(m0), wp, extra
 
 
 def estimate_underway(
@@ -360,7 +365,7 @@ def estimate_underway(
     if math.isfinite(den) and den > 0:
         off = float(np.clip(0.5 * (jl - jr) / den, -0.5, 0.5))
     rel = wrap180_scalar(float(mdl.beta[best.k]) + off * p.dir_step_deg)
-    spec, hs, wp = _finish(mdl.omega, best.solution, best.observed, mdl.trap_w,
+    spec, hs, wp, extra = _finish(mdl.omega, best.solution, best.observed, mdl.trap_w,
                            p.tail_exponent)
     # alternatives
     alts: list[Alternative] = []
@@ -370,7 +375,7 @@ def estimate_underway(
     confidence = float(np.clip(1.0 - jc / j_far, 0.0, 1.0)) if j_far > 0 else 0.0
     if j_far <= jc + p.ambiguity_tol:
         fa = fits[int(np.flatnonzero(far)[np.argmin(mis_all[far])])]
-        _s, hs_a, wp_a = _finish(mdl.omega, fa.solution, fa.observed, mdl.trap_w,
+        _s, hs_a, wp_a, _x = _finish(mdl.omega, fa.solution, fa.observed, mdl.trap_w,
                                  p.tail_exponent)
         alts.append(Alternative("direction", float(mdl.beta[fa.k]), hs_a, 2.0 * math.pi / wp_a,
                                 wp_a, fa.misfit))
@@ -388,7 +393,7 @@ def estimate_underway(
                 continue
             sol, mis = cand_best.solve(proj, y2, np.flatnonzero(cols))
             tail = None if kind == "low-branch" else p.tail_exponent
-            _s, hs_b, wp_b = _finish(mdl.omega, sol, cols, mdl.trap_w, tail)
+            _s, hs_b, wp_b, _x = _finish(mdl.omega, sol, cols, mdl.trap_w, tail)
             if not (math.isfinite(hs_b) and mis <= jc + p.ambiguity_tol):
                 continue
             if abs(hs_b - hs) > p.alt_hs_rel * hs or abs(wp_b - wp) > p.alt_wp_rad_s:
@@ -399,4 +404,5 @@ def estimate_underway(
         rel_dir_deg=rel, dir_to_deg=dir_to, dir_from_deg=mod360(dir_to + 180.0),
         omega_rad_s=mdl.omega, spectrum_m2_s=spec, speed_m_s=float(speed_m_s),
         heading_deg=float(heading_deg), spreading_s=best.s, following=following,
-        misfit=jc, confidence=confidence, ambiguous=bool(alts), alternatives=tuple(alts))
+        misfit=jc, confidence=confidence, ambiguous=bool(alts), alternatives=tuple(alts),
+        extrapolated_fraction=extra)

@@ -87,4 +87,4 @@ class UnderwayWindows:
             heading_deg=heading, method="underway", misfit=u.misfit, confidence=u.confidence,
             n_windows=int(n_windows), speed_m_s=speed_m_s, speed_source=source,
             ambiguous=u.ambiguous, alternatives=alts, rao_speed_m_s=float(rao.speed_m_s),
-            flags=tuple(flags))
+            flags=tuple(flags), extrapolated_fraction=u.extrapolated_fraction)

@@ -487,3 +487,30 @@ def test_bimodal_sea_fails_with_a_single_direction(rao: RaoTable) -> None:
     data = simulate_bimodal(rao, 30.0, 1)
     old = estimate_motion_rao(*data, rao, MotionRaoParams(local_misfit=None, rao_rel_floor=0.0))
     assert old.hs_m > 3.0 and old.tp_s < 6.0
+
+
+def test_the_extrapolated_share_of_m0_is_the_tail_above_the_last_inverted_bin() -> None:
+    from gateway.estimators.motion_rao.spectra import finish_spectrum
+
+    dw = 0.01
+    w = 0.3 + dw * np.arange(100)  # 0.30 .. 1.29 rad/s
+    s = np.where(w < 0.6, 1.0, 0.6**5 * w**-5.0)  # flat, then w^-5 (continuous at 0.6)
+    valid = w < 0.8  # the RAOs let the motions give the bins up to 0.8 rad/s
+    out, hs, _wp, x = finish_spectrum(w, s, valid, dw, 5.0, "argmax")
+    ic = int(np.flatnonzero(~valid)[0])
+    # the tail continues the inverted w^-5 exactly, so the spectrum is the true one
+    assert np.allclose(out[:ic], s[:ic]) and np.allclose(out[ic:], s[ic:], rtol=1e-9)
+    edge = w[-1] + dw / 2
+    beyond = s[ic - 1] * w[ic - 1] ** 5 * edge**-4 / 4  # int_edge^inf c w^-5 dw
+    m0 = float(np.sum(out)) * dw + beyond
+    assert hs == pytest.approx(4 * math.sqrt(m0))
+    assert x == pytest.approx((float(np.sum(out[ic:])) * dw + beyond) / m0)
+    # every bin inverted and no tail: nothing extrapolated; a bin below the peak filled
+    # between inverted ones counts as extrapolated
+    pm = w**-5.0 * np.exp(-1.25 * (0.6 / w) ** 4)
+    assert finish_spectrum(w, pm, np.ones(w.size, bool), dw, None, "argmax")[3] == 0.0
+    hole = np.ones(w.size, bool)
+    hole[10] = False  # 0.40 rad/s, below the peak at 0.6
+    filled, _hs, _wp, x_hole = finish_spectrum(w, pm, hole, dw, None, "argmax")
+    assert filled[10] == pytest.approx((pm[9] + pm[11]) / 2)
+    assert x_hole == pytest.approx(filled[10] / float(np.sum(filled)))

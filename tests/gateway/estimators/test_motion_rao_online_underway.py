@@ -22,7 +22,7 @@ DT_S = 0.1
 T0_NS = 1_700_000_000_000_000_000
 OLD_FIELDS = {"hs_m", "tp_s", "wp_rad_s", "rel_dir_deg", "dir_to_deg", "dir_from_deg",
               "omega_rad_s", "spectrum_m2_s", "window_start_ns", "window_end_ns", "steady",
-              "heading_deg", "method", "misfit", "confidence", "n_windows"}
+              "heading_deg", "method", "misfit", "confidence", "n_windows", "extrapolated_fraction"}
 NEW_FIELDS = {"speed_m_s", "speed_source", "rao_speed_m_s", "ambiguous", "alternatives", "flags"}
 PARAMS = MotionRaoParams(underway=True, publish_period_s=200.0)
 
@@ -57,6 +57,8 @@ def test_head_sea_at_10_kn_is_solved_under_way_at_the_window_speed(speeds: RaoSp
     last = out[-1].to_message()
     assert set(last) == OLD_FIELDS | NEW_FIELDS
     assert last["method"] == "underway" and last["speed_source"] == "log"
+    # the tail above the last node the motions see is extrapolated, and says how much it holds
+    assert 0.0 < last["extrapolated_fraction"] < 0.5
     assert last["speed_m_s"] == pytest.approx(U_M_S, abs=1e-9)
     assert last["rao_speed_m_s"] == pytest.approx(U_M_S, abs=1e-9)  # the file's 10 kn table
     assert last["hs_m"] == pytest.approx(HS_M, rel=0.2)
@@ -98,6 +100,7 @@ def test_at_zero_speed_it_is_the_zero_speed_estimator_bit_for_bit(speeds: RaoSpe
     for x, y in zip(a, b, strict=True):
         mx, my = x.to_message(), y.to_message()
         assert set(mx) == OLD_FIELDS  # without underway: today's message
+        assert 0.0 <= mx["extrapolated_fraction"] < 1.0  # the zero-speed method's tail
         assert my.pop("speed_m_s") == 0.0 and my.pop("speed_source") == "log"
         for k in NEW_FIELDS - {"speed_m_s", "speed_source"}:
             my.pop(k)
