@@ -486,6 +486,7 @@ _SEA_STATE_BOUNDS: Mapping[str, _Limit] = {
     "disagree_sigmas": Bound(0.0, 100.0, lo_open=True),
     "lag_sigma_rel": Bound(0.0, 10.0),
     "motion_sigma_rel": Bound(0.0, 10.0),
+    "unseen_sigma_rel": Bound(0.0, 10.0),
     "gps_sigma_rel": Bound(0.0, 10.0),
     "previous_max_age_s": Bound(0.0, 86_400.0, "s"),
     "gamma": Bound(1.0, 20.0),

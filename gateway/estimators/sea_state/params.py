@@ -59,6 +59,16 @@ class SeaStateParams:
         superposition and, under way, the mapping to the wave frequency. Added in quadrature
         to its Welch sigma (which alone covered 61 % of the S-175's errors at 10 kn within one
         sigma, not 68 %).
+    unseen_sigma_rel : float
+        Relative standard deviation of the part of m0 a source did not measure, added in
+        quadrature to its m0 sigma: the motion-RAO's tail above the last frequency the RAOs are
+        large enough to invert, extrapolated as ``w^-n`` from the few bins below it
+        (``WaveEstimate.extrapolated_fraction``: half of m0 and more for a 175 m hull at rest in
+        an 11 s sea); the GPS-velocity eq. 9's waves that eq. 6 carries outside its band of
+        encounter frequencies (a following sea at 20 kn, met below the splitter's cut-off).
+        1: that energy is known to its own size (``benchmarks/bench_sea_state.py``, tuning
+        seed 212: the S-175 at rest in a short-crested sea, the motion-RAO's Hs error / sigma
+        RMS 1.00, 1.87 without this part).
     gps_sigma_rel : float
         Relative standard deviation of the GPS-velocity Hs beyond eqs. 10-13, its sampling and
         the lags: eq. 9 reads each encounter bin as one long-crested wave, which a spread sea
@@ -89,6 +99,7 @@ class SeaStateParams:
     disagree_sigmas: float = 3.0
     lag_sigma_rel: float = 0.3
     motion_sigma_rel: float = 0.1
+    unseen_sigma_rel: float = 1.0
     gps_sigma_rel: float = 0.1
     previous_max_age_s: float = 600.0
     gamma: float = 3.3
@@ -103,7 +114,8 @@ class SeaStateParams:
             v = getattr(self, name)
             if not (isinstance(v, int | float) and not math.isnan(v) and v > 0):
                 raise ValueError(f"{name} must be a number > 0")
-        for name in ("lag_sigma_rel", "motion_sigma_rel", "gps_sigma_rel", "previous_max_age_s"):
+        for name in ("lag_sigma_rel", "motion_sigma_rel", "unseen_sigma_rel", "gps_sigma_rel",
+                     "previous_max_age_s"):
             if not (0.0 <= getattr(self, name) < math.inf):
                 raise ValueError(f"{name} must be a number >= 0")
         if not 0.0 <= self.motion_overlap < 1.0:

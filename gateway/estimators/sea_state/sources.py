@@ -17,11 +17,12 @@ from typing import Any
 import numpy as np
 
 from gateway.angles import mod360, wrap180_scalar
-from gateway.encounter import encounter_jacobian
+from gateway.encounter import encounter_frequency, encounter_jacobian
 from gateway.estimators.gps_velocity.results import GpsWaveEstimate, WaveComponent
 from gateway.estimators.motion_rao.results import WaveEstimate
 from gateway.estimators.sea_state.params import SeaStateParams
 from gateway.estimators.sea_state.results import SourceFigures
+from gateway.spectra import jonswap
 
 #: sum_j rho_j^2 of the periodic Hann window's neighbouring-bin correlations (its DFT has the
 #: three taps [-1/4, 1/2, -1/4], so rho_1 = -2/3, rho_2 = 1/6): 1 + 2 (4/9 + 1/36) = 35/18
@@ -113,7 +114,9 @@ def motion_figures(e: WaveEstimate, params: SeaStateParams) -> SourceFigures:
     ``var m0 = (2 / nu) (35/18) sum_k S_k^2 dw^2``, ``sigma_Hs = Hs sigma_m0 / (2 m0)``
 
     (``Hs = 4 sqrt(m0)``, Brodtkorb et al. eq. 14a; Bendat & Piersol ch. 8: the random error of
-    a spectral moment, ``1 / (B_s T_r)`` with the statistical bandwidth ``B_s``), and in
+    a spectral moment, ``1 / (B_s T_r)`` with the statistical bandwidth ``B_s``), plus
+    ``(unseen_sigma_rel x m0)^2`` for the share ``x`` of m0 that was extrapolated, not
+    inverted (``extrapolated_fraction``: the tail where the RAOs are too small), and in
     quadrature ``motion_sigma_rel Hs`` for what the sampling leaves out (the RAOs, the model).
     The peak frequency is known to one bin, ``sigma_wp = dw`` (the resolution, as Arai et
     al.'s eq. 12 for the GPS), ``sigma_Tp = 2 pi sigma_wp / wp^2``. The direction comes from
@@ -131,6 +134,9 @@ def motion_figures(e: WaveEstimate, params: SeaStateParams) -> SourceFigures:
     m0 = (e.hs_m / 4.0) ** 2 if math.isfinite(e.hs_m) else math.nan
     if w.size >= 2 and np.any(ok) and m0 > 0:
         var_m0 = 2.0 / nu * _HANN_BIN_CORRELATION * float(np.sum(s[ok] ** 2)) * dw * dw
+        x = getattr(e, "extrapolated_fraction", math.nan)
+        if math.isfinite(x):
+            var_m0 += (p.unseen_sigma_rel * x * m0) ** 2
         sigma_hs = math.hypot(e.hs_m * math.sqrt(var_m0) / (2.0 * m0),
                               p.motion_sigma_rel * e.hs_m)
     else:
@@ -300,7 +306,9 @@ def gps_figures(g: GpsWaveEstimate, reading: GpsReading | None,
     direction is the principal axis of the wave-velocity covariance; the sampling variance of
     a principal-axis angle (Anderson 1963) is ``l1 l2 / (n (l1 - l2)^2)`` for ``n`` complex
     samples ``n = nu / 2``; with the polarisation ``P = (l1 - l2) / (l1 + l2)``,
-    ``sigma_dir = sqrt((1 - P^2) / (2 P^2 nu))``. An ambiguity the motion-RAO estimate left open
+    ``sigma_dir = sqrt((1 - P^2) / (2 P^2 nu))``. ``var m0`` adds ``(unseen_sigma_rel u m0)^2``
+    for the share ``u`` of a JONSWAP sea of the reading's period and direction that eq. 6 carries
+    outside the band (below it the splitter took it). An ambiguity the motion-RAO estimate left open
     (the reading's alternatives: another root of eq. 6, the other direction) adds ``d / sqrt 2``
     in quadrature to sigma_Hs and sigma_wp, ``d`` the largest difference to an alternative's.
 
@@ -324,6 +332,9 @@ def gps_figures(g: GpsWaveEstimate, reading: GpsReading | None,
     var_m0 += lag * lag
     hs = reading.hs_m if reading is not None else float(g.hs_m)
     m0 = (hs / 4.0) ** 2
+    if reading is not None and reading.period_s > 0 and m0 > 0:
+        unseen = _unseen_share(g, reading.period_s, reading.rel_dir_deg)
+        var_m0 += (p.unseen_sigma_rel * unseen * m0) ** 2
     sigma_hs = math.hypot(hs * math.sqrt(max(var_m0, 0.0)) / (2.0 * m0), p.gps_sigma_rel * hs) \
         if g.components and m0 > 0 else math.nan
     wp = sigma_wp = dir_to = sigma_dir = math.nan
@@ -364,6 +375,24 @@ def gps_figures(g: GpsWaveEstimate, reading: GpsReading | None,
         window_start_ns=int(g.window_start_ns),
         window_end_ns=int(g.window_end_ns),
     )
+
+
+def _unseen_share(g: GpsWaveEstimate, period_s: float, rel_dir_deg: float) -> float:
+    """The share of m0 eq. 9 cannot have counted: of a JONSWAP sea (gamma 3.3) of the reading's
+    peak period, travelling in its direction, the energy eq. 6 carries outside the estimate's
+    band of encounter frequencies (below it the splitter gave it to the current)."""
+    f = np.asarray(g.frequency_hz, dtype=np.float64)
+    u = g.speed_through_water_m_s if math.isfinite(g.speed_through_water_m_s) else 0.0
+    if f.size < 2 or not (period_s > 0 and math.isfinite(rel_dir_deg)):
+        return 0.0
+    half = 0.5 * float(np.median(np.diff(f)))
+    lo, hi = 2.0 * math.pi * (float(f[0]) - half), 2.0 * math.pi * (float(f[-1]) + half)
+    wp = 2.0 * math.pi / period_s
+    w = np.linspace(0.3 * wp, 6.0 * wp, 600)
+    s = jonswap(w, 1.0, period_s)
+    w_e = np.abs(encounter_frequency(w, u, rel_dir_deg))  # eq. 6
+    total = float(np.sum(s))
+    return float(np.sum(s[(w_e < lo) | (w_e > hi)])) / total if total > 0 else 0.0
 
 
 def _open_ambiguity(reading: GpsReading, m0: float, hs: float, wp: float

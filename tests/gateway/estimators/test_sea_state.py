@@ -11,6 +11,7 @@ import jsonschema
 import numpy as np
 import pytest
 
+from gateway.constants import G_M_S2 as G
 from gateway.estimators.gps_velocity.results import (
     Alternative,
     FittedSystem,
@@ -30,6 +31,7 @@ from gateway.estimators.sea_state import (
     welch_dof,
 )
 from gateway.recording.schemas import SCHEMAS
+from gateway.spectra import jonswap
 
 T0_NS = 1_767_225_600_000_000_000
 DW = 0.02  # rad/s
@@ -103,13 +105,15 @@ def test_the_motion_rao_sigma_is_the_welch_chi_square_variance_of_m0() -> None:
 
 def test_the_gps_sigma_combines_eqs_10_13_and_the_sampling_sigma() -> None:
     g = _gps((_component(amplitude_m=1.0, sigma_meas_m=0.03, sigma_samp_m=0.04),))
-    p0 = SeaStateParams(gps_sigma_rel=0.0)
+    # (the band's share of a 10 s sea outside it, 0.05-0.30 Hz, is left out here: below)
+    p0 = SeaStateParams(gps_sigma_rel=0.0, unseen_sigma_rel=0.0)
     f = gps_figures(g, resolve_gps(g, None, p0), p0)
     # one component: sigma_Hs = Hs sigma_A / A, sigma_A = hypot(0.03, 0.04) = 0.05
     assert f.hs_m == pytest.approx(4 * math.sqrt(0.5))
     assert f.sigma_hs_m == pytest.approx(f.hs_m * 0.05)
     # the model's part in quadrature (the default: 10 % of Hs)
-    d = gps_figures(g, resolve_gps(g, None, SeaStateParams()), SeaStateParams())
+    p1 = SeaStateParams(unseen_sigma_rel=0.0)
+    d = gps_figures(g, resolve_gps(g, None, p1), p1)
     assert d.sigma_hs_m == pytest.approx(f.hs_m * math.hypot(0.05, 0.1))
     f = gps_figures(g, resolve_gps(g, None, SeaStateParams()), SeaStateParams())
     # eq. 12 at zero speed: the encounter bin 0.005 Hz in rad/s
@@ -265,7 +269,7 @@ def test_the_gps_hs_sigma_holds_the_uncertainty_of_the_hulls_lags() -> None:
     c = _component(period_s=10.0, amplitude_m=1.0, dir_from_deg=180.0)  # beta 180: T_lon
     base = _gps((c,))
     lagged = replace(base, t_lon_s=20.0, t_lat_s=30.0, lag_frequency="wave")
-    p = SeaStateParams(lag_sigma_rel=0.3)
+    p = SeaStateParams(lag_sigma_rel=0.3, unseen_sigma_rel=0.0)
     s0 = gps_figures(base, resolve_gps(base, None, p), p).sigma_hs_m
     s1 = gps_figures(lagged, resolve_gps(lagged, None, p), p).sigma_hs_m
     x2 = (20.0 * (2 * math.pi / 10.0) / (2 * math.pi)) ** 2  # x = T w / 2 pi = 2
@@ -274,7 +278,7 @@ def test_the_gps_hs_sigma_holds_the_uncertainty_of_the_hulls_lags() -> None:
     hs = 4 * math.sqrt(m0)
     want = hs * math.hypot(2 * m0 * s0 / hs, lag_m0) / (2 * m0)
     assert s1 == pytest.approx(want, rel=1e-9) and s1 > s0
-    assert gps_figures(lagged, None, SeaStateParams(lag_sigma_rel=0.0)).sigma_hs_m == \
+    assert gps_figures(lagged, None, replace(p, lag_sigma_rel=0.0)).sigma_hs_m == \
         pytest.approx(s0)
 
 
@@ -358,3 +362,41 @@ def test_an_ambiguous_fit_is_decided_by_the_motions_or_left_with_its_mirror() ->
     assert alt["kind"] == "180" and alt["dir_from_deg"] == pytest.approx(30.0)
     # the amplitude of a sine of the fit's variance: Hs / (2 sqrt 2)
     assert alt["amplitude_m"] == pytest.approx(2.4 / (2 * math.sqrt(2.0)))
+
+
+def test_the_extrapolated_part_of_the_motion_rao_m0_adds_to_its_sigma() -> None:
+    p = SeaStateParams(motion_sigma_rel=0.0)
+    seen = motion_figures(_motion(hs_m=2.0, n_windows=16), p)
+    half = motion_figures(replace(_motion(hs_m=2.0, n_windows=16), extrapolated_fraction=0.5), p)
+    m0 = (2.0 / 4) ** 2
+    # var m0 += (k x m0)^2, sigma_Hs = Hs sigma_m0 / (2 m0)
+    var = (seen.sigma_hs_m * 2 * m0 / 2.0) ** 2 + (p.unseen_sigma_rel * 0.5 * m0) ** 2
+    assert half.sigma_hs_m == pytest.approx(2.0 * math.sqrt(var) / (2 * m0))
+    assert half.sigma_hs_m > 4 * seen.sigma_hs_m  # 16 segments: the sampling part is small
+    none = motion_figures(replace(_motion(hs_m=2.0, n_windows=16), extrapolated_fraction=0.5),
+                          replace(p, unseen_sigma_rel=0.0))
+    assert none.sigma_hs_m == pytest.approx(seen.sigma_hs_m)
+
+
+def test_waves_met_outside_the_band_add_to_the_gps_sigma() -> None:
+    """A following sea at 20 kn is met below the band (0.05-0.30 Hz here): eq. 9 cannot have
+    counted it, and the sigma says so; head on, the same sea is met inside it."""
+    p = SeaStateParams()
+    p0 = replace(p, unseen_sigma_rel=0.0)
+    for rel, more in ((0.0, True), (180.0, False)):
+        dir_from = (rel + 180.0) % 360.0
+        g = replace(_gps((_component(period_s=11.0, dir_from_deg=dir_from),)),
+                    speed_through_water_m_s=10.3)
+        r = resolve_gps(g, None, p)
+        with_part, without = gps_figures(g, r, p).sigma_hs_m, gps_figures(g, r, p0).sigma_hs_m
+        # the share by hand: JONSWAP Tp 11 s, |w_e| of eq. 6 outside the band's edges
+        w = np.linspace(0.3, 6.0, 600) * 2 * math.pi / 11.0
+        s = jonswap(w, 1.0, 11.0)
+        w_e = np.abs(w - w**2 * 10.3 * math.cos(math.radians(rel)) / G)
+        lo, hi = 2 * math.pi * (0.05 - 0.0025), 2 * math.pi * (0.295 + 0.0025)
+        share = float(np.sum(s[(w_e < lo) | (w_e > hi)]) / np.sum(s))
+        m0, hs = 0.5, 4 * math.sqrt(0.5)
+        var = (2 * m0 * math.sqrt(max(without**2 - (0.1 * hs) ** 2, 0.0)) / hs) ** 2
+        want = math.hypot(hs * math.sqrt(var + (share * m0) ** 2) / (2 * m0), 0.1 * hs)
+        assert with_part == pytest.approx(want, rel=1e-6)
+        assert (share > 0.3) == more and (with_part > 1.5 * without) == more
