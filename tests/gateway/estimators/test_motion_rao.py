@@ -505,6 +505,14 @@ def test_the_extrapolated_share_of_m0_is_the_tail_above_the_last_inverted_bin() 
     m0 = float(np.sum(out)) * dw + beyond
     assert hs == pytest.approx(4 * math.sqrt(m0))
     assert x == pytest.approx((float(np.sum(out[ic:])) * dw + beyond) / m0)
+    # a gap above the peak ends the inverted part: what lies above it is the tail, even where
+    # the bins beyond the gap were inverted
+    gap = np.ones(w.size, bool)
+    gap[60] = False
+    out_g, _hs, _wp, x_g = finish_spectrum(w, s, gap, dw, 5.0, "argmax")
+    beyond_g = out_g[59] * w[59] ** 5 * edge**-4 / 4
+    assert x_g == pytest.approx((float(np.sum(out_g[60:])) * dw + beyond_g)
+                                / (float(np.sum(out_g)) * dw + beyond_g))
     # every bin inverted and no tail: nothing extrapolated; a bin below the peak filled
     # between inverted ones counts as extrapolated
     pm = w**-5.0 * np.exp(-1.25 * (0.6 / w) ** 4)
