@@ -224,7 +224,7 @@ def score(sim: Path, rep: Path, betas: tuple[float, ...],
         hs_true = 4.0 * float(np.std(e[i:j]))
         name = m.topic.rsplit("/", 1)[1]
         if name == "sea_state":
-            _add_inputs(out, msg, hs_true, betas[leg], b)
+            _add_inputs(out, msg, hs_true)
         for label, eq9 in ((name, False),) + ((("gps_eq9", True),) if name == "gps_velocity"
                                               else ()):
             hs, tp, dfrom, sig = _estimate_fields(m.topic, msg, eq9)
@@ -235,8 +235,8 @@ def score(sim: Path, rep: Path, betas: tuple[float, ...],
     return out
 
 
-def _add_inputs(out: dict[str, list[dict[str, Any]]], msg: dict[str, Any], hs_true: float,
-                beta: float, t_end_ns: int) -> None:
+def _add_inputs(out: dict[str, list[dict[str, Any]]], msg: dict[str, Any],
+                hs_true: float) -> None:
     """Each source's Hs and sigma as the sea state took them in (``inputs``): the sigmas the
     fusion weighs them by, scored against the fused window's truth."""
     inputs = msg.get("inputs")
@@ -245,8 +245,7 @@ def _add_inputs(out: dict[str, list[dict[str, Any]]], msg: dict[str, Any], hs_tr
             continue
         hs, sig = x.get("hs_m"), x.get("sigma_hs_m")
         if isinstance(hs, float) and isinstance(sig, float) and sig > 0 and math.isfinite(hs):
-            out[f"input_{src}"].append({"beta": beta, "t_end_ns": t_end_ns,
-                                        "z": (hs - hs_true) / sig})
+            out[f"input_{src}"].append({"z": (hs - hs_true) / sig})
 
 
 def _calibration(res: dict[str, list[dict[str, Any]]]) -> str:

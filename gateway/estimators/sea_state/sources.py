@@ -134,9 +134,8 @@ def motion_figures(e: WaveEstimate, params: SeaStateParams) -> SourceFigures:
     m0 = (e.hs_m / 4.0) ** 2 if math.isfinite(e.hs_m) else math.nan
     if w.size >= 2 and np.any(ok) and m0 > 0:
         var_m0 = 2.0 / nu * _HANN_BIN_CORRELATION * float(np.sum(s[ok] ** 2)) * dw * dw
-        x = getattr(e, "extrapolated_fraction", math.nan)
-        if math.isfinite(x):
-            var_m0 += (p.unseen_sigma_rel * x * m0) ** 2
+        if math.isfinite(e.extrapolated_fraction):
+            var_m0 += (p.unseen_sigma_rel * e.extrapolated_fraction * m0) ** 2
         sigma_hs = math.hypot(e.hs_m * math.sqrt(var_m0) / (2.0 * m0),
                               p.motion_sigma_rel * e.hs_m)
     else:
